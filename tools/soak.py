@@ -18,7 +18,8 @@ Three programs run side by side for ``--duration`` seconds (default one hour):
 ``simulate`` (``simulate servos`` on a pty, with ``follow`` over that pty as its client).
 
 Every ``--every`` seconds (10) it samples each program's RSS and CPU, and follow's loop rate,
-tracking error (p50/p95 over the period), bus counters and faults; it prints a row every
+tracking error (p50/p95 over the period), the IMU samples it got, bus counters and faults; it
+prints a row every
 ``--row-every`` seconds (default: about 24 rows in all) as it goes, then a verdict against the
 issue's figures: no quit, no false hardware error (none is injected), RSS growth under 10 MB
 after the first minute, the loop rate of the last stretch within 5 % of the first stretch's
@@ -397,8 +398,8 @@ def verdict(args, parts: dict[str, Part], rows: list[dict], final: dict) -> int:
         if final and final.get("samples"):
             cycles, samples = final["cycles"], final["samples"]
             facts.append(
-                f"{cycles} cycles for {samples} IMU samples ({cycles / samples:.3f} per sample; "
-                "the loop cycles on each sample, so its rate is the simulated IMU's)"
+                f"{cycles} cycles for {samples} IMU samples ({cycles / samples:.3f} per sample: "
+                "a loop slower than the IMU gets fewer samples, held back, not dropped)"
             )
     print(f"memory (RSS, MB) after the first {WARM_UP_S:g} s, and CPU")
     print("| program | RSS then | RSS at the end | RSS max | growth | CPU % (mean) |")

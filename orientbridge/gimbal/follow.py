@@ -47,6 +47,8 @@ RECOVERY_WINDOW_S = 60.0
 #: after a missed read, hardware error status is read at once, but not more often than this
 #: (on a noisy bus a read misses now and then without any fault)
 MISSED_READ_CHECK_S = 0.05
+#: most extra reads a cycle makes to catch up with samples already waiting on the IMU port
+MAX_CATCH_UP_READS = 1000
 #: attempts after the first for each transaction of the set-up and the release (the loop's own:
 #: the bus's)
 SETUP_RETRIES = 5
@@ -472,7 +474,7 @@ class FollowLoop:
                 if should_stop is not None and should_stop():
                     break
                 timeout = self.period if end is None else max(0.0, min(self.period, end - now))
-                samples = self.reader.read(timeout)
+                samples = self._catch_up(self.reader.read(timeout))
                 status = self.cycle(samples)
                 self.report.events.extend(status.events)
                 if on_cycle is not None:
@@ -480,6 +482,26 @@ class FollowLoop:
         finally:
             self.finish()
         return self.report
+
+    def _catch_up(self, samples):
+        """``samples`` and every sample already waiting on the reader's port: a loop that fell
+        behind (a loaded host) folds them all into one cycle and aims at the newest, instead
+        of working through a backlog one sample a cycle, ever later."""
+        port = getattr(self.reader, "port", None)
+        if not samples or port is None:
+            return samples
+        samples = list(samples)
+        for _ in range(MAX_CATCH_UP_READS):
+            try:
+                if not port.in_waiting:
+                    break
+            except (OSError, AttributeError, TypeError):
+                break
+            more = self.reader.read(0.0)
+            if not more:
+                break
+            samples += more
+        return samples
 
     def finish(self) -> FollowReport:
         """Fold the controller's and rig's counters into the report."""

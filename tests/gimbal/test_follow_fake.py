@@ -325,3 +325,31 @@ def test_when_the_samples_stop_the_prediction_stops_short_of_a_run_away():
     braking = rate**2 / (2 * GimbalConfig().pan.max_accel)
     assert max(goals) <= last_sample + rate * 0.1 + braking + DEG(0.5)
     assert goals[-1] == pytest.approx(max(goals), abs=DEG(0.05))  # at rest, not swinging back
+
+
+def test_a_loop_that_fell_behind_aims_at_the_newest_sample_not_at_the_backlog():
+    """A reader with samples already waiting on its port (a loaded host left them there) is
+    read until the port is empty: one cycle takes them all and aims at the newest."""
+    from orientbridge.protocols.base import Sample
+
+    class Backlog:
+        def __init__(self, quats, clock):
+            self.queue = [Sample("fake", q, k) for k, q in enumerate(quats)]
+            self.port, self.clock = self, clock
+
+        @property
+        def in_waiting(self):
+            return len(self.queue)
+
+        def read(self, timeout):
+            if not self.queue:
+                self.clock.t += timeout
+                return []
+            return [self.queue.pop(0)]
+
+    old, new = quat_from_pan_tilt(DEG(-40), 0.0), quat_from_pan_tilt(DEG(40), 0.0)
+    loop, bus, clock = make_loop([])
+    loop.reader = Backlog([old] * 49 + [new], clock)
+    loop.run(duration=0.5)
+    assert loop.report.samples == 50 and loop.report.cycles < 50
+    assert math.degrees(bus.servos[1].goal) == pytest.approx(40, abs=0.01)
