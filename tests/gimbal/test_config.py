@@ -18,6 +18,7 @@ def test_defaults_follow_the_issue():
     assert cfg.pan.direction == cfg.tilt.direction == 1
     assert cfg.pan.to_servo(math.radians(30)) == pytest.approx(math.radians(30))
     assert cfg.mount == (1.0, 0.0, 0.0, 0.0)
+    assert cfg.control.servo_timeout == 0.5  # follow's patience with a silent servo, seconds
 
 
 def test_example_file_loads_and_equals_the_defaults():
@@ -38,6 +39,7 @@ def test_values_are_converted_to_radians_and_mapping_applies(tmp_path):
         "[pan]\nid = 7\ndirection = -1\ncentre_offset_deg = 90\nmin_deg = -100\nmax_deg = 120\n"
         "[tilt]\nid = 8\nmax_speed_deg_s = 90\n[bus]\nport = 'dxlsim://'\nprotocol = 1.0\n"
         "[mount]\nquat = [0, 0, 0, 2]\n[control]\nwatchdog_ms = 200\n"
+        "servo_timeout_s = 1.5\n"
     )
     cfg = load_config(path)
     assert cfg.ids == (7, 8) and cfg.protocol == 1.0 and cfg.port == "dxlsim://"
@@ -48,6 +50,7 @@ def test_values_are_converted_to_radians_and_mapping_applies(tmp_path):
     assert cfg.tilt.max_speed == pytest.approx(math.pi / 2)
     assert cfg.mount == (0.0, 0.0, 0.0, 1.0)
     assert cfg.control.watchdog == pytest.approx(0.2)
+    assert cfg.control.servo_timeout == pytest.approx(1.5)
     assert cfg.with_port("/dev/ttyUSB1").port == "/dev/ttyUSB1"
 
 
