@@ -353,3 +353,44 @@ def test_a_loop_that_fell_behind_aims_at_the_newest_sample_not_at_the_backlog():
     loop.run(duration=0.5)
     assert loop.report.samples == 50 and loop.report.cycles < 50
     assert math.degrees(bus.servos[1].goal) == pytest.approx(40, abs=0.01)
+
+
+def test_a_long_follow_keeps_no_memory_per_cycle():
+    """Issue 17: a day at 200 Hz is 17 million cycles. The memory the library holds (traced
+    allocations made in orientbridge's own code) is the same after 2,500 cycles as after 500:
+    the summary's statistics are histograms of fixed size, the events a bounded queue. (One
+    float kept per cycle, the old summary's way, would be some 60 kB more here.)"""
+    import gc
+    import os
+    import tracemalloc
+
+    import orientbridge
+    from orientbridge.protocols.base import Sample
+
+    library = tracemalloc.Filter(True, os.path.join(os.path.dirname(orientbridge.__file__), "*"))
+    loop, bus, clock = make_loop([])
+    loop.start()
+
+    def run(cycles):
+        for _ in range(cycles):
+            clock.t += 0.005
+            q = quat_from_pan_tilt(DEG(60.0 * math.sin(clock.t)), DEG(10.0 * math.cos(clock.t)))
+            loop.cycle([Sample("fake", tuple(q), int(clock.t * 1e9))])
+        bus.calls.clear()  # the fake bus's own call log, not the library's
+
+    def held():
+        gc.collect()  # a cycle's short-lived reference cycles are garbage, not kept memory
+        snapshot = tracemalloc.take_snapshot().filter_traces([library])
+        return sum(stat.size for stat in snapshot.statistics("filename"))
+
+    tracemalloc.start()
+    try:
+        run(500)
+        before = held()
+        run(2000)
+        after = held()
+    finally:
+        tracemalloc.stop()
+        loop.close()
+    assert loop.report.cycles == 2500 and loop.report.measured > 2000
+    assert after - before < 8 * 1024, f"{before} -> {after} bytes"
