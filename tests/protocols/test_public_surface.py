@@ -174,6 +174,24 @@ def test_each_parser_class_is_the_registered_one_with_its_hooks(name):
     assert [cls] == mod.PROTOCOLS
 
 
+@pytest.mark.parametrize("name", sorted(PARSER_CLASSES))
+def test_each_family_is_a_package_whose_modules_define_its_classes(name):
+    """The parser class is defined in a module of its family's package (not in a flat module of
+    `protocols/`, not in the package's ``__init__``); its simulated device in the family's
+    ``sim``; its driver and set-up conversation in the same package."""
+    cls = protocols.get_protocol(name)
+    package, _, module = cls.__module__.rpartition(".")
+    family = importlib.import_module(package)
+    assert package.rpartition(".")[0] == protocols.__name__ and hasattr(family, "__path__")
+    assert cls in family.PROTOCOLS
+    assert not importlib.import_module(cls.__module__).__file__.endswith("__init__.py")
+    assert module not in ("sim", "setup", "driver"), f"{name}: parser defined in {module}"
+    assert cls.simulator.__module__ == f"{package}.sim"
+    for hook in ("driver_class", "setup_class"):
+        if getattr(cls, hook, None) is not None:
+            assert getattr(cls, hook).__module__.rpartition(".")[0] == package, hook
+
+
 @pytest.mark.parametrize("entry", sorted(NEIGHBOURS))
 def test_the_neighbouring_public_entries_keep_their_names(entry):
     mod = importlib.import_module(entry)
