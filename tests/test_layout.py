@@ -1,16 +1,19 @@
 """The package's layout as docs/architecture.md states it: rooms import only the floors below
-them, no module is part of an import circle, and no source file is over 600 lines.
+them (and the page's table names what each imports), no module is part of an import circle, the
+protocol families keep to their own packages, and no source file is over 600 lines.
 
 Imports are read from the source (every ``import`` statement, those inside functions too);
 ``from package import name`` counts as an import of ``package.name`` when that is a module.
 """
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "orientbridge"
+ARCHITECTURE = PACKAGE.parent / "docs" / "architecture.md"
 
 #: room -> its floor (docs/architecture.md): a room imports only rooms on lower floors. A new
 #: room gets its floor here and in the doc.
@@ -31,6 +34,11 @@ CLIMBS = {
     ("orientbridge.protocols.detect", "orientbridge.ports"),
     # the servo bus opens its port as a pyserial URL, so dxlsim:// works like a device path
     ("orientbridge.dynamixel.port", "orientbridge.ports"),
+}
+#: the flat module paths of the layout before the family packages, kept for users' imports
+COMPAT = {
+    f"orientbridge.protocols.{n}"
+    for n in ("bno055_sim", "bno08x_rvc", "bno08x_shtp", "mavlink_messages", "tlog")
 }
 #: first line of a generated file, which may be longer than the limit
 GENERATED = "generated"
@@ -132,8 +140,118 @@ def test_no_module_is_in_an_import_circle():
     assert circles == []
 
 
-@pytest.mark.parametrize("name", sorted(MODULES))
-def test_no_source_file_is_over_the_limit(name):
-    lines = MODULES[name].read_text(encoding="utf-8").splitlines()
+#: every source file of the package: its Python modules and the view's page
+SOURCES = sorted(
+    p for p in PACKAGE.rglob("*") if p.suffix in (".py", ".js", ".html", ".css") and p.is_file()
+)
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_source_file_is_over_the_limit(path):
+    lines = path.read_text(encoding="utf-8").splitlines()
     if len(lines) > MAX_LINES:
-        assert GENERATED in lines[0].lower(), f"{name}: {len(lines)} lines; split it by role"
+        assert GENERATED in lines[0].lower(), f"{path.name}: {len(lines)} lines; split it by role"
+
+
+def _doc_rows(heading: str) -> list[list[str]]:
+    """The cells of the first table after the line ``heading`` of docs/architecture.md."""
+    lines = ARCHITECTURE.read_text(encoding="utf-8").splitlines()
+    rows = []
+    for line in lines[lines.index(heading) + 1 :]:
+        if line.startswith("|"):
+            rows.append([cell.strip() for cell in line.strip("|").split("|")])
+        elif rows:
+            break
+    return rows[1:]  # past the rule under the header
+
+
+def _ticked(cell: str) -> list[str]:
+    return re.findall(r"`([^`]+)`", cell)
+
+
+def test_the_architecture_page_names_each_room_with_its_floor_and_imports():
+    imported = {}
+    for module, targets in GRAPH.items():
+        room = imported.setdefault(_room(module), set())
+        room.update(_room(t) for t in targets if _room(t) not in (_room(module), "orientbridge"))
+    rows = _doc_rows("| floor | room | imports (today) |")
+    page = {
+        _ticked(room)[0].removesuffix("/").removesuffix(".py"): (int(floor), imports)
+        for floor, room, imports in rows
+    }
+    assert {room: floor for room, (floor, _) in page.items()} == FLOORS
+    wrong = {
+        room: sorted(imported.get(room, ()))
+        for room, (_, cell) in page.items()
+        if set(_ticked(cell)) != imported.get(room, set())
+    }
+    assert wrong == {}, f"docs/architecture.md: the imports of these rooms are today {wrong}"
+
+
+def _protocols_files(package: Path) -> set[str]:
+    return {p.stem for p in package.glob("*.py")} - {"__init__"}
+
+
+def test_the_architecture_page_lists_every_module_of_protocols():
+    protocols = PACKAGE / "protocols"
+    shared = {
+        n.removesuffix(".py")
+        for row in _doc_rows("| module | what it is |")
+        for n in _ticked(row[0])
+    }
+    flat = _protocols_files(protocols) | {"__init__"}
+    assert shared == flat - {c.rpartition(".")[2] for c in COMPAT}
+    families = {p.parent.name for p in protocols.glob("*/__init__.py")}
+    listed = {}
+    for names, _, modules in _doc_rows("| family package | protocols | modules |"):
+        for family in _ticked(names):
+            listed[family.removesuffix("/")] = set(_ticked(modules))
+    assert listed == {f: _protocols_files(protocols / f) for f in families}
+
+
+def test_each_family_keeps_to_its_own_package():
+    """A family's modules import shared modules and their own family's, never another family
+    nor their own ``__init__``; a parser none of its family's driver, sim or set-up; a shared
+    module no family (the old flat paths excepted: they re-export a family's names)."""
+    prefix = "orientbridge.protocols."
+    families = {
+        m
+        for m in MODULES
+        if m.startswith(prefix) and m.count(".") == 2 and MODULES[m].name == "__init__.py"
+    }
+
+    def family(module):
+        head = ".".join(module.split(".")[:3])
+        return head if head in families else None
+
+    wrong = []
+    for module, targets in GRAPH.items():
+        if not module.startswith(prefix) or module in COMPAT:
+            continue
+        mine = family(module)
+        for target in targets:
+            theirs = family(target)
+            if mine is None and theirs is not None and module != "orientbridge.protocols":
+                wrong.append(f"shared {module} -> {target}")
+            elif mine and theirs and theirs != mine:
+                wrong.append(f"{module} -> another family's {target}")
+            elif mine and target == mine and module != mine:
+                wrong.append(f"{module} -> its own package's face")
+            elif (
+                mine
+                and mine == theirs
+                and target.rpartition(".")[2] in ("driver", "sim", "setup")
+                and GRAPH_PARSERS.get(module)
+            ):
+                wrong.append(f"parser {module} -> {target}")
+    assert wrong == []
+
+
+def _defines_a_parser(path: Path) -> bool:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return any(
+        isinstance(node, ast.ClassDef) and node.name.endswith("Parser") for node in tree.body
+    )
+
+
+GRAPH_PARSERS = {name: _defines_a_parser(path) for name, path in MODULES.items()}
