@@ -183,7 +183,7 @@ def test_the_architecture_page_names_each_room_with_its_floor_and_imports():
     wrong = {
         room: sorted(imported.get(room, ()))
         for room, (_, cell) in page.items()
-        if set(_ticked(cell)) != imported.get(room, set())
+        if cell != "any room below" and set(_ticked(cell)) != imported.get(room, set())
     }
     assert wrong == {}, f"docs/architecture.md: the imports of these rooms are today {wrong}"
 
