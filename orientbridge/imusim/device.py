@@ -2,7 +2,8 @@
 
 The motion is defined in world ENU / body FLU; each sample is re-expressed in the frames the
 protocol's device reports in (its parser class's ``frame`` / ``body``, e.g. NED / FRD for
-MAVLink), so ``encode_sample`` writes it as the device would. Sample k is at
+MAVLink), so its family's simulated device (``protocols/<family>/sim.py``, built with
+`orientbridge.protocols.simulated.device_for`) encodes it as the device would. Sample k is at
 ``t = k / rate`` seconds; ``seq = k``, ``device_t = t``; accel is the specific force of a still
 device (gravity 9.80665 m/s^2, pointing up in ENU) in the body frame, gyro the motion's body rate
 (rad/s), mag a mid-latitude field (uT) in the body frame, temp_c 25.

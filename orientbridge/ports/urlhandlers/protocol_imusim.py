@@ -5,7 +5,8 @@ URL grammar::
     imusim://PROTOCOL[?rate=100][&motion=spin_z][&period=S][&amplitude=DEG][&seed=0]
                      [&noise=DEG][&garbage=P][&speed=1.0|max][&duration=S][&eof=idle|gone]
 
-- ``PROTOCOL``: a registered protocol whose parser class has ``encode_sample``.
+- ``PROTOCOL``: a registered protocol whose parser class has a simulated device
+  (``simulator``) or at least an ``encode_sample`` function.
 - ``rate``: samples per second of simulated time; ``motion``: one of
   `orientbridge.imusim.motions` (still, spin_z, nod, sweep, figure8, zenith-pass, tumble, boat),
   with optional ``period`` (s), ``amplitude`` (degrees) and ``seed``.
