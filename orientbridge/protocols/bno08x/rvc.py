@@ -39,6 +39,11 @@ class Bno08xRvcParser(ScanningParser):
     body = "FLU"
     default_baud = 115200
     baud_rates = (115200,)
+    setup_note = (
+        "in UART-RVC mode the chip only transmits (100 Hz, 115200 baud, fixed by the mode) and "
+        "reads nothing from the host; for rates and reports wire it for UART-SHTP "
+        "(--protocol bno08x-shtp)"
+    )
 
     def _scan_bytes(self, buf, t_ns, out):
         n = len(buf)
