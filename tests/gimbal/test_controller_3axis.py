@@ -213,7 +213,8 @@ def test_a_prediction_towards_a_limit_brakes_at_the_limit(start, speed):
     tilt = dataclasses.replace(TILT, min_angle=DEG(-70), max_angle=DEG(70), servo_accel=DEG(720))
     ctl = GimbalController(PAN, tilt, ControlConfig(), start=(0.0, DEG(50)))
     elev = 50.0
-    for _ in range(400):
+    ramp_steps = math.ceil((start - elev) / speed / 0.01)  # until the target stops at `start`
+    for _ in range(ramp_steps + 300):  # then 3 s to settle on the limit or the target
         rate = (0.0, -DEG(speed), 0.0) if elev < start else (0.0, 0.0, 0.0)
         elev = min(elev + speed * 0.01, start)
         goal = ctl.step(quat_from_joints(0.0, DEG(elev), 0.0), 0.01, rate=rate)
