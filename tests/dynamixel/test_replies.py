@@ -10,7 +10,7 @@ import pytest
 from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, PacketHandler
 
 from orientbridge.dynamixel import packets as pk
-from orientbridge.dynamixel.errors import HW_OVERLOAD, CommunicationError
+from orientbridge.dynamixel.errors import HW_OVERLOAD, CommunicationError, HardwareError
 from orientbridge.dynamixel.packets import Instruction as I
 from orientbridge.dynamixel.replies import ReplyGuard, expected_replies
 
@@ -55,6 +55,36 @@ def test_the_sdk_takes_a_late_position_reply_for_hardware_error_status(open_sim)
     assert sent and result == COMM_SUCCESS and error == 0
     assert value == 0x3C == 0x04 | 0x08 | 0x10 | 0x20  # heat, encoder, shock, overload
     assert sim.servo(1).get("hardware_error_status") == 0  # the servo has no fault at all
+
+
+#: From a traced quit (follow at 3 % of each fault, the guard and the confirmation taken out):
+#: ID 1's Present Position reply 0x0A1D came late, while the SDK's Sync Read of Hardware Error
+#: Status waited for ID 1's 1-byte reply; its low byte is the four faults follow reported.
+TRACED_POSITION = 0x0A1D
+
+
+def test_the_sdk_sync_read_turns_a_late_position_into_the_traced_quits_four_faults(open_sim):
+    """The traced quit on the SDK's own Sync Read path (syncReadTx + readRx, as the bus reads
+    item 70 of every servo at once): a late LEN 8 packet of ID 1 answers readRx(1, 1)."""
+    bus, sim = open_sim("ids=1,2&clock=virtual")
+    frame = pk.encode_status(1, 0, TRACED_POSITION.to_bytes(4, "little"))
+    sent = reply_before(sim, reads_item(HW_STATUS), frame)
+    sdk, port = PacketHandler(2.0), bus.port_handler
+    assert sdk.syncReadTx(port, HW_STATUS, 1, [1, 2], 2, False) == COMM_SUCCESS
+    data, result, error = sdk.readRx(port, 1, 1)
+    assert sent and result == COMM_SUCCESS and error == 0  # no alert bit: no servo in fault
+    fault = HardwareError(1, data[0])
+    assert fault.faults == ["input voltage", "overheating", "motor encoder", "electrical shock"]
+    assert [sim.servo(i).get("hardware_error_status") for i in (1, 2)] == [0, 0]
+    data, result, _ = sdk.readRx(port, 2, 1)  # passes over ID 1's true reply (0) to ID 2's
+    assert result == COMM_SUCCESS and data == [0]
+    # the bus, on the same line: the packet is refused for its LEN, the true status read
+    for i in (1, 2):
+        bus.add_servo(i)
+    sent = reply_before(sim, reads_item(HW_STATUS), frame)
+    faults = bus.read_hardware_errors([1, 2])
+    assert sent and set(faults) == {1, 2} and not any(faults.values())
+    assert bus.stats.wrong_length == 1 and bus.stats.unconfirmed_hardware_errors == 0
 
 
 @pytest.mark.parametrize("group", [False, True])
