@@ -581,3 +581,26 @@ def test_roll_limits_the_servo_cannot_reach_are_refused_before_any_move(tmp_path
     assert "fix [roll] min_deg/max_deg or centre_offset_deg" in err
     sim = registry.get_bus(name)
     assert not any(sim.servo(i).torque_enabled for i in (1, 2, 3))
+
+
+def test_follow_summary_says_what_the_bus_refused_and_why(capsys):
+    """A fifth of the replies 25 ms late: the loop goes on, and the summary counts the packets
+    refused as replies to no request waiting, by reason, and the unconfirmed fault reports."""
+    import re
+
+    name, url = sim_url(late=0.2, late_ms=25, seed=7)
+    follow = ["follow", "--imu-port", IMU, "--protocol", "xsens", "--servo-port", url]
+    rc = main([*follow, "--duration", "1.5", "--quiet"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "hardware error" not in err
+    line = next(x for x in out.splitlines() if x.strip().startswith("bus refused"))
+    found = re.search(
+        r"bus refused\s+(\d+) replies to no request waiting \((\d+) late, (\d+) wrong length, "
+        r"(\d+) other ID\), (\d+) unconfirmed fault reports",
+        line,
+    )
+    assert found, line
+    total, late, wrong, other, _ = map(int, found.groups())
+    assert total == late + wrong + other and late > 0
+    assert torques(name) == [False, False]
