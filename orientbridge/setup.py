@@ -26,6 +26,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import replace
+from typing import Any
 
 from orientbridge.logs import RX, TX, create_log
 from orientbridge.ports import open_port
@@ -113,12 +114,33 @@ def _nearest_rate(
     return replace(request, rate=rate)
 
 
-def driver_setup(protocol: str, request: SetupRequest) -> SetupReport | None:
+class DriverSetupReport(SetupReport):
+    """The report of ``--setup`` on a polled chip: nothing was said to the device, its driver
+    was given ``driver_options``; the summary says them as ``--option`` would."""
+
+    def summary(self) -> str:
+        parts = [f"rate {format_rate(self.rate)}"] if self.rate is not None else []
+        given = " ".join(f"--option {k}={_option_text(v)}" for k, v in self.driver_options.items())
+        return f"{self.protocol}: {', '.join([*parts, f'given to its driver as {given}'])}"
+
+
+def _option_text(value: Any) -> str:
+    """An option value as ``--option`` takes it (tuples as comma lists, rates without .0)."""
+    if isinstance(value, tuple | list):
+        return ",".join(map(str, value))
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def driver_setup(protocol: str, request: SetupRequest) -> DriverSetupReport | None:
     """For a polled family (its set-up is its driver's options): the report of ``--setup``,
     the rate it can do said as in `run_setup`, the options in ``driver_options``; None for a
     family that is set up by a conversation."""
     family_cls = check_request(protocol, request)
-    report = SetupReport(protocol, request)
+    report = DriverSetupReport(protocol, request)
     adjusted = _nearest_rate(protocol, family_cls, request, report)
     options = family_cls.driver_options(request)
     if options is None:

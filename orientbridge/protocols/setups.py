@@ -202,11 +202,6 @@ class SetupReport:
             parts.append(f"outputs {', '.join(self.outputs)}")
         if self.baud is not None and self.request.baud is not None:
             parts.append(f"baud {self.baud}")
-        if self.driver_options:  # a polled device: nothing was said to it
-            given = " ".join(
-                f"--option {k}={_option_text(v)}" for k, v in self.driver_options.items()
-            )
-            return f"{self.protocol}: {', '.join([*parts, f'given to its driver as {given}'])}"
         if self.request.changes:
             parts.append("saved" if self.saved else "not saved (lost at power-off)")
         text = ", ".join(parts) if parts else "nothing changed"
@@ -214,17 +209,6 @@ class SetupReport:
         if self.first_sample_s is not None:
             text += f", first sample at the new rate after {self.first_sample_s:.3f} s"
         return f"{self.protocol}: {text}"
-
-
-def _option_text(value: Any) -> str:
-    """An option value as ``--option`` takes it (tuples as comma lists, rates without .0)."""
-    if isinstance(value, tuple | list):
-        return ",".join(map(str, value))
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
 
 
 # ------------------------------------------------------------------------------ the link
