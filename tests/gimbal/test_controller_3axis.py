@@ -6,7 +6,7 @@ import dataclasses
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -208,12 +208,13 @@ def test_the_goal_leads_the_plan_by_the_servo_profiles_braking_distance():
 
 @SETTINGS
 @given(st.floats(60, 89), st.floats(5, 60))
+@example(69.96875, 5.0)  # the target arrives on the 400th step: the plan needs time to settle
 def test_a_prediction_towards_a_limit_brakes_at_the_limit(start, speed):
     # the target runs into tilt's upper limit (70) at `speed` deg/s: the plan stops on it
     tilt = dataclasses.replace(TILT, min_angle=DEG(-70), max_angle=DEG(70), servo_accel=DEG(720))
     ctl = GimbalController(PAN, tilt, ControlConfig(), start=(0.0, DEG(50)))
     elev = 50.0
-    for _ in range(400):
+    for _ in range(500):  # up to 4 s to reach the target or the limit, then 1 s to settle
         rate = (0.0, -DEG(speed), 0.0) if elev < start else (0.0, 0.0, 0.0)
         elev = min(elev + speed * 0.01, start)
         goal = ctl.step(quat_from_joints(0.0, DEG(elev), 0.0), 0.01, rate=rate)
