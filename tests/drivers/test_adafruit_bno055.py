@@ -8,17 +8,19 @@ import time
 import pytest
 
 from orientbridge.ports import open_port
+from orientbridge.protocols import get_parser
 from orientbridge.protocols.bno055.sim import table_3_13_euler
 from orientbridge.rotation import quat_angle
+from tests.drivers.taps import Tap, driver
 
-adafruit_bno055 = pytest.importorskip("adafruit_bno055")
+adafruit_bno055 = driver("adafruit_bno055", "adafruit-circuitpython-bno055")
 
 URL = "imusim://bno055?motion=sweep&period=6&amplitude=40"
 
 
 @pytest.fixture(scope="module")
 def sensor():
-    port = open_port(URL, timeout=0.1)
+    port = Tap(open_port(URL, timeout=0.1))
     t0 = time.monotonic()
     chip = adafruit_bno055.BNO055_UART(port)  # reset, page-1 set-up, NDOF: the whole start-up
     yield chip, port, t0
@@ -52,6 +54,23 @@ def test_quaternion_is_the_motion_within_q14(sensor):
         # the read happened between before and after: the truth at either end bounds it
         err = min(quat_angle((w, x, y, z), _truth_at(port, t)) for t in (before, after))
         assert math.degrees(err) < 0.01 + _MAX_RATE_DEG_S * (after - before)
+
+
+def test_quaternion_is_what_orientbridge_decodes_from_the_same_exchange(sensor):
+    chip, port, _ = sensor
+    port.records.clear()
+    w, x, y, z = chip.quaternion  # a read of OPR_MODE, then of the 8 quaternion bytes
+    parser = get_parser("bno055")
+    samples = []
+    for direction, data in port.records:
+        if direction == "tx":
+            parser.feed_tx(data, 0)
+        else:
+            samples += parser.feed(data, 0)
+    (ours,) = samples
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    assert ours.q == pytest.approx((w / norm, x / norm, y / norm, z / norm), abs=1e-12)
+    assert ours.extra["mode"] == "NDOF"
 
 
 def test_euler_follows_table_3_13(sensor):

@@ -11,29 +11,14 @@ import pytest
 from orientbridge.ports import open_port
 from orientbridge.protocols import get_parser
 from orientbridge.rotation import quat_angle
+from tests.drivers.taps import Tap, driver
 
-adafruit_bno08x = pytest.importorskip("adafruit_bno08x")
-uart = pytest.importorskip("adafruit_bno08x.uart")
+adafruit_bno08x = driver("adafruit_bno08x", "adafruit-circuitpython-bno08x")
+uart = driver("adafruit_bno08x.uart", "adafruit-circuitpython-bno08x")
 
 URL = "imusim://bno08x-shtp?motion=sweep&period=6&amplitude=40"
 #: the sweep's fastest turn, deg/s
 _MAX_RATE_DEG_S = 40 * 2 * math.pi / 6
-
-
-class Tap:
-    """The port as the driver sees it, keeping a copy of what it reads (to decode it again)."""
-
-    def __init__(self, port):
-        self.port = port
-        self.seen = bytearray()
-
-    def __getattr__(self, name):
-        return getattr(self.port, name)
-
-    def read(self, size=1):
-        data = self.port.read(size)
-        self.seen += data
-        return data
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +35,7 @@ def test_start_up_runs_and_reads_the_product_id(bno):
     assert port.device.host_packets >= 4  # advertise, two resets, Product ID request
     assert port.device.ignored == 0  # every frame the driver wrote (unstuffed) was understood
     parser = get_parser("bno08x-shtp")
-    parser.feed(bytes(tap.seen), t_ns=0)
+    parser.feed(bytes(tap.rx), t_ns=0)
     assert parser.product_id["part_number"] == 10003608 and parser.resets >= 2
 
 
@@ -68,7 +53,7 @@ def test_rotation_vector_is_the_motion_and_what_orientbridge_decodes(bno):
             for t in (before - 0.06, after)
         )  # reports come every 50 ms
         assert math.degrees(err) < 0.02 + _MAX_RATE_DEG_S * (after - before + 0.06)
-    ours = get_parser("bno08x-shtp").feed(bytes(tap.seen), t_ns=0)
+    ours = get_parser("bno08x-shtp").feed(bytes(tap.rx), t_ns=0)
     (w, x, y, z) = ours[-1].q
     norm = math.sqrt(real * real + i * i + j * j + k * k)
     assert (w, x, y, z) == pytest.approx((real / norm, i / norm, j / norm, k / norm), abs=1e-12)

@@ -1,7 +1,8 @@
 """Drivers that open a device path themselves, unchanged, on ``imusim://`` served on a pty
 (`orientbridge.ports.pty_bridge`): Redshift Labs' rsl-comm-py (UM7 broadcasts and register
-reads) and pymavlink (``wait_heartbeat``, then ATTITUDE_QUATERNION); each reads the attitude
-orientbridge's parser reads and the motion's, within the wire format's rounding."""
+reads) and pymavlink (``wait_heartbeat``, then ATTITUDE_QUATERNION), and Adafruit's BNO08x-RVC
+on the port itself; each reads the attitude orientbridge's parser reads from the same bytes, and
+the motion's, within the wire format's rounding."""
 
 import math
 import time
@@ -10,16 +11,39 @@ import pytest
 
 from orientbridge.ports import open_port
 from orientbridge.ports.pty_bridge import PtyBridge
+from orientbridge.protocols import get_parser
 from orientbridge.protocols.base import Sample
 from orientbridge.protocols.frames import to_ros_enu_flu
 from orientbridge.rotation import quat_angle
+from tests.drivers.taps import Tap, driver
+
+#: a turn back and forth about the vertical: consecutive frames differ by up to 0.8 deg at 50 Hz
+SWEEP = "motion=sweep&period=6&amplitude=40"
 
 
 def _served(url):
     port = open_port(url, timeout=0)
-    bridge = PtyBridge(port)
+    tap = Tap(port)
+    bridge = PtyBridge(tap)
     bridge.start()
-    return port, bridge
+    return tap, bridge
+
+
+def _ours(protocol, tap, q):
+    """orientbridge's sample, decoded from the bytes the driver was sent, that holds the
+    driver's quaternion ``q`` (w first, as the driver scaled it): the nearest one, and how far
+    it is (deg)."""
+    samples = get_parser(protocol).feed(bytes(tap.rx), t_ns=0)
+    norm = math.sqrt(sum(c * c for c in q))
+    unit = tuple(c / norm for c in q)
+    ours = min(samples, key=lambda s: quat_angle(s.q, unit))
+    return ours, math.degrees(quat_angle(ours.q, unit))
+
+
+def _truth_error(tap, sample):
+    """How far (deg) orientbridge's ``sample`` is from the motion at its device time."""
+    truth = tap.sim.motion.q(sample.device_t)
+    return math.degrees(quat_angle(to_ros_enu_flu(sample).q, truth))
 
 
 def _in_enu(protocol, q):
@@ -28,25 +52,25 @@ def _in_enu(protocol, q):
 
 
 def test_rsl_comm_py_reads_broadcasts_and_registers():
-    um7_serial = pytest.importorskip("rsl_comm_py.um7_serial")
-    port, bridge = _served("imusim://um7?rate=50&motion=still")
+    um7_serial = driver("rsl_comm_py.um7_serial", "rsl-comm-py")
+    tap, bridge = _served(f"imusim://um7?rate=50&{SWEEP}")
     try:
         um7 = um7_serial.UM7Serial(port_name=bridge.path)
         packet = next(iter(um7.recv_quaternion_broadcast(num_packets=1)))
-        q = (packet.q_w, packet.q_x, packet.q_y, packet.q_z)
-        # int16 / 29789.09 on the wire: about 2e-3 deg of rounding
-        assert math.degrees(quat_angle(_in_enu("um7", q), port.sim.motion.q(0.0))) < 0.01
-        assert um7.get_fw_revision  # a register read answered (None when unanswered)
-        settings = um7.creg_com_settings
-        assert settings is not None
+        ours, apart = _ours("um7", tap, (packet.q_w, packet.q_x, packet.q_y, packet.q_z))
+        assert apart < 1e-6  # the same int16 / 29789.09, w first
+        assert _truth_error(tap, ours) < 0.01  # int16 on the wire: about 3e-3 deg of rounding
+        assert um7.get_fw_revision == "USIM"  # register reads answered (None when unanswered)
+        _reg, baud, *_ = um7.creg_com_settings
+        assert "115200" in str(baud)
     finally:
         bridge.stop()
-        port.close()
+        tap.close()
 
 
 def test_pymavlink_waits_for_a_heartbeat_then_reads_the_attitude():
-    mavutil = pytest.importorskip("pymavlink.mavutil")
-    port, bridge = _served("imusim://mavlink?rate=50&motion=still")
+    mavutil = driver("pymavlink.mavutil", "pymavlink")
+    tap, bridge = _served(f"imusim://mavlink?rate=50&{SWEEP}")
     try:
         link = mavutil.mavlink_connection(bridge.path, baud=115200)
         beat = link.wait_heartbeat(timeout=5)
@@ -56,24 +80,30 @@ def test_pymavlink_waits_for_a_heartbeat_then_reads_the_attitude():
         while msg is None and time.monotonic() < deadline:
             msg = link.recv_match(type="ATTITUDE_QUATERNION", blocking=True, timeout=1)
         assert msg is not None
-        q = (msg.q1, msg.q2, msg.q3, msg.q4)  # MAVLink: w first
-        assert math.degrees(quat_angle(_in_enu("mavlink", q), port.sim.motion.q(0.0))) < 1e-4
         link.close()
+        ours, apart = _ours("mavlink", tap, (msg.q1, msg.q2, msg.q3, msg.q4))  # MAVLink: w first
+        assert apart < 1e-6
+        assert ours.device_t == msg.time_boot_ms / 1000
+        assert _truth_error(tap, ours) < 1e-4  # float32
     finally:
         bridge.stop()
-        port.close()
+        tap.close()
 
 
 def test_adafruit_bno08x_rvc_reads_the_heading():
-    rvc = pytest.importorskip("adafruit_bno08x_rvc")
-    port = open_port("imusim://bno08x-rvc?motion=still", timeout=1.0)
+    rvc = driver("adafruit_bno08x_rvc", "adafruit-circuitpython-bno08x-rvc")
+    port = open_port(f"imusim://bno08x-rvc?{SWEEP}", timeout=1.0)
+    tap = Tap(port)
     try:
-        yaw, pitch, roll, ax, ay, az = rvc.BNO08x_RVC(port).heading
-        assert (yaw, pitch, roll) == pytest.approx((0.0, 0.0, 0.0), abs=0.01)  # 0.01 deg units
-        assert az == pytest.approx(9.80665, abs=0.01)
-        assert (ax, ay) == pytest.approx((0.0, 0.0), abs=0.01)
+        yaw, pitch, roll, ax, ay, az = rvc.BNO08x_RVC(tap).heading
     finally:
         port.close()
+    (frame,) = get_parser("bno08x-rvc").feed(bytes(tap.rx[-19:]), t_ns=0)  # the frame it read
+    assert [math.degrees(a) for a in frame.euler] == pytest.approx([yaw, pitch, roll], abs=1e-9)
+    # the same mg on the wire; the driver scales by 9.8067 (m/s^2 per g, rounded), we by 9.80665
+    assert frame.accel == pytest.approx((ax, ay, az), rel=1e-5)
+    assert (pitch, roll) == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
+    assert az == pytest.approx(9.80665, abs=0.01) and (ax, ay) == pytest.approx((0, 0), abs=0.01)
 
 
 def test_simulate_imu_serves_a_device_path_for_a_driver(tmp_path, capsys):
@@ -82,7 +112,7 @@ def test_simulate_imu_serves_a_device_path_for_a_driver(tmp_path, capsys):
 
     from orientbridge.cli import main
 
-    vectornav = pytest.importorskip("vectornav")
+    vectornav = driver("vectornav", "vectornav-vn200")
     link = tmp_path / "vn100"
     argv = ["simulate", "imu", "vectornav", "--pty-link", str(link), "--duration", "2"]
     codes = []
@@ -112,7 +142,7 @@ def test_witmotion_driver_reads_the_attitude():
     """The witmotion PyPI driver (`witmotion.IMU`) parses what ``imusim://witmotion`` sends: its
     quaternion (0x59, int16/32768) or angles (0x53, int16/32768 * 180 deg), whichever the
     simulated unit streams, match the motion within that rounding."""
-    witmotion = pytest.importorskip("witmotion")
+    witmotion = driver("witmotion", "witmotion")
     port, bridge = _served("imusim://witmotion?rate=20&motion=still")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)

@@ -11,13 +11,14 @@ from orientbridge.ports.pty_bridge import PtyBridge
 from orientbridge.protocols import get_parser
 from orientbridge.protocols.frames import to_ros_enu_flu
 from orientbridge.rotation import quat_angle
+from tests.drivers.taps import Tap, driver
 
-vectornav = pytest.importorskip("vectornav")
+vectornav = driver("vectornav", "vectornav-vn200")
 
 
 @pytest.fixture(scope="module")
 def vn():
-    port = open_port("imusim://vectornav?rate=40&motion=still", timeout=0)
+    port = Tap(open_port("imusim://vectornav?rate=40&motion=still", timeout=0))
     with PtyBridge(port) as bridge:
         sensor = vectornav.VN200(bridge.path, timeout=1.0)
         sensor.connect()  # pauses the async output: the simulated unit must echo $VNASY,0
@@ -33,29 +34,14 @@ def test_connect_pauses_the_async_output(vn):
 
 def test_register_15_is_the_attitude_and_what_orientbridge_decodes(vn):
     sensor, port = vn
+    port.rx.clear()  # from here on: the driver's read and its reply only (the output is paused)
     reply = sensor.read_quat_mag_accel_gyro()
     q_vn = (reply["q3"], reply["q0"], reply["q1"], reply["q2"])  # VectorNav: scalar last
-    still = port.sim.motion.q(0.0)
-    sentence = "VNRRG,15," + ",".join(
-        f"{reply[k]:+.6f}"
-        for k in (
-            "q0",
-            "q1",
-            "q2",
-            "q3",
-            "mag_x",
-            "mag_y",
-            "mag_z",
-            "accel_x",
-            "accel_y",
-            "accel_z",
-            "gyro_x",
-            "gyro_y",
-            "gyro_z",
-        )
-    )
-    (sample,) = get_parser("vectornav").feed(f"${sentence}*XX\r\n".encode(), t_ns=0)
+    (sample,) = get_parser("vectornav").feed(bytes(port.rx), t_ns=0)  # the $VNRRG,15 reply
     assert math.degrees(quat_angle(sample.q, q_vn)) < 1e-9
+    assert sample.accel == pytest.approx([reply[f"accel_{a}"] for a in "xyz"], abs=1e-12)
+    assert sample.gyro == pytest.approx([reply[f"gyro_{a}"] for a in "xyz"], abs=1e-12)
+    still = port.sim.motion.q(0.0)
     assert math.degrees(quat_angle(to_ros_enu_flu(sample).q, still)) < 1e-3  # 6 decimals
     assert reply["accel_z"] == pytest.approx(-9.80665, abs=1e-3)  # still, z down
 
