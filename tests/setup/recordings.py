@@ -59,6 +59,32 @@ CASES = {
         "mavlink",
         {"rate": 100},
     ),
+    "vectornav-rate-outputs-query": (
+        "imusim://vectornav?rate=50&speed=max",
+        "vectornav",
+        {"rate": 200, "outputs": "quaternion,accel,gyro,mag", "query": True},
+    ),
+    "vectornav-baud-save": (
+        "imusim://vectornav?rate=50&speed=max",
+        "vectornav",
+        {"baud": 921600, "save": True, "query": True},
+    ),
+    "mip-rate-outputs-query": (
+        "imusim://mip?rate=50&speed=max",
+        "mip",
+        {"rate": 100, "outputs": "quaternion,gyro,mag,time", "query": True},
+    ),
+    "mip-baud-save": (
+        "imusim://mip?rate=50&speed=max",
+        "mip",
+        {"baud": 921600, "rate": 200, "save": True},
+    ),
+    "bno08x-shtp-rate-query": (
+        "imusim://bno08x-shtp?speed=max",
+        "bno08x-shtp",
+        {"rate": 200, "outputs": "quaternion,accel", "query": True},
+    ),
+    "bno055-query": ("imusim://bno055?speed=max", "bno055", {"query": True}),
 }
 
 
