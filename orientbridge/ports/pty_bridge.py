@@ -4,7 +4,9 @@ Drivers such as rsl-comm-py, vectornav-vn200, witmotion or pymavlink call
 ``serial.Serial("/dev/ttyUSB0")`` themselves; given the path of a `PtyBridge` they run unchanged
 against any orientbridge port (``imusim://``, ``replay://``). The bridge copies what the program
 writes to the port and what the port sends to the program, in a thread. A pty has no baud rate:
-the port's own pacing (``imusim://`` in real time) is what the program sees.
+the port's own pacing (``imusim://`` in real time) is what the program sees. A driver whose calls
+wait in compiled code without releasing Python's lock (MicroStrain's MSCL) starves a bridge in
+its own process: serve the port from another one (``orientbridge simulate imu --pty-link``).
 """
 
 from __future__ import annotations
