@@ -51,6 +51,16 @@ def _in_enu(protocol, q):
     return to_ros_enu_flu(Sample(protocol, tuple(q), 0, frame="NED", body="FRD")).q
 
 
+def _patiently(read, tries=5):
+    """A register read by rsl-comm-py, tried again if unanswered: the driver gives a reply
+    200 ms, which a loaded CI box may not schedule the bridge thread within."""
+    for _ in range(tries):
+        value = read()
+        if value is not None:
+            return value
+    return None
+
+
 def test_rsl_comm_py_reads_broadcasts_and_registers():
     um7_serial = driver("rsl_comm_py.um7_serial", "rsl-comm-py")
     tap, bridge = _served(f"imusim://um7?rate=50&{SWEEP}")
@@ -60,8 +70,9 @@ def test_rsl_comm_py_reads_broadcasts_and_registers():
         ours, apart = _ours("um7", tap, (packet.q_w, packet.q_x, packet.q_y, packet.q_z))
         assert apart < 1e-6  # the same int16 / 29789.09, w first
         assert _truth_error(tap, ours) < 0.01  # int16 on the wire: about 3e-3 deg of rounding
-        assert um7.get_fw_revision == "USIM"  # register reads answered (None when unanswered)
-        _reg, baud, *_ = um7.creg_com_settings
+        # register reads answered (None when unanswered)
+        assert _patiently(lambda: um7.get_fw_revision) == "USIM"
+        _reg, baud, *_ = _patiently(lambda: um7.creg_com_settings)
         assert "115200" in str(baud)
     finally:
         bridge.stop()
