@@ -84,6 +84,7 @@ def test_outputs_change_the_fields_and_the_query_reads_them_back():
     # the query reads back every set: the magnetometer asked for streams in the sensor set
     assert config.rate == 100 and config.outputs == ("euler", "accel", "mag")
     assert config.model == "3DM-GX5-25" and config.baud == 115200
+    assert config.firmware == "1.0.00"  # u16 1000 in MicroStrain's X.Y.ZZ
     assert port.device.nvm_writes == 0 and not port.device.idle
 
 

@@ -56,6 +56,11 @@ _NAMES.update(
 _ATTITUDE = {FILTER_SET: (0x03, 0x05), SENSOR_SET: (0x0A, 0x0C)}
 
 
+def _firmware(version: int) -> str:
+    """MicroStrain's X.Y.ZZ notation of the u16 firmware version (1106 -> 1.1.06, mip_sdk)."""
+    return f"{version // 1000}.{version // 100 % 10}.{version % 100:02d}"
+
+
 class MipSetup(DeviceSetup):
     """The MIP set-up conversation (see the module docstring)."""
 
@@ -214,7 +219,7 @@ class MipSetup(DeviceSetup):
             outputs=tuple(o for o in self.outputs if o in names),
             baud=struct.unpack(">I", field)[0] if field and len(field) == 4 else None,
             model=strings[0] if strings else None,
-            firmware=str(struct.unpack_from(">H", info)[0]) if len(info) >= 2 else None,
+            firmware=_firmware(struct.unpack_from(">H", info)[0]) if len(info) >= 2 else None,
             details={
                 "filter base rate": f"{base} Hz",
                 "model number": strings[1] if strings else "",
