@@ -64,11 +64,13 @@ def test_unknown_command_bad_field_and_bad_checksum():
 
 def test_setup_rate_200_on_a_50_hz_unit_streams_200_samples_a_second(clock):
     report = setup(URL, "mip", rate=200)
-    assert report.rate == 200 and report.outputs == ("quaternion", "gyro", "time")
-    # idle, base rate, read format, write format, datastream, resume
-    assert report.round_trips == 6
+    # the filter set at 200 Hz; the sensor set's factory accel and mag stream on, and are said
+    assert report.rate == 200
+    assert report.outputs == ("quaternion", "accel", "gyro", "mag", "time")
+    # idle, base rate, read both formats, write format, datastream, resume: 1 ms each
+    assert report.round_trips == 7
     assert report.measured_rate == pytest.approx(200, rel=1e-6)
-    assert report.first_sample_s == pytest.approx(0.006 + 0.005 - 0.001, abs=2e-4)
+    assert report.first_sample_s == pytest.approx(0.007 + 0.005 - 0.001, abs=2e-4)
     assert not report.saved
 
 

@@ -137,12 +137,15 @@ class MipSetup(DeviceSetup):
                 decimation = max(1, min(0xFFFF, round(base / request.rate)))
             else:
                 decimation = min((d for _, d in current), default=max(1, base // 100))
+            untouched: set[str] = set()  # what the sensor set streams on as it was
             if request.outputs is not None:
                 wanted = request.outputs
             else:
                 wanted = tuple(
                     _NAMES[(FILTER_SET, d)] for d, _ in current if (FILTER_SET, d) in _NAMES
                 )
+                sensor = self.read_format(SENSOR_SET)
+                untouched = {_NAMES[SENSOR_SET, d] for d, _ in sensor if (SENSOR_SET, d) in _NAMES}
             fields = [
                 (desc, decimation)
                 for name, (s, desc) in FILTER_FIELDS.items()
@@ -158,7 +161,7 @@ class MipSetup(DeviceSetup):
             self._stream_on(FILTER_SET)
             rate = base / decimation
             report.rate = rate
-            report.outputs = tuple(o for o in self.outputs if o in wanted)
+            report.outputs = tuple(o for o in self.outputs if o in wanted or o in untouched)
             if request.rate is not None and abs(rate - request.rate) > 1e-9 * request.rate:
                 report.notes.append(
                     f"mip: {request.rate:g} Hz is not a whole decimation of the {base} Hz base "
