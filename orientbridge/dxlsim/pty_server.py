@@ -4,10 +4,11 @@ The stock ``dynamixel_sdk.PortHandler(path)`` opens the pty's slave like any ser
 server holds the master side with two threads:
 
 - a reader blocked on the master descriptor (``select`` with no timeout, then ``read``), which
-  hands each piece to the bus the moment the kernel delivers it. A client that flushes its output
-  before each packet (pypot calls ``flushOutput()``) discards what the kernel has not yet moved to
-  the master, so a sync write followed at once by the next packet is only safe when nothing waits
-  on this side: nothing here polls or sleeps between reads.
+  hands each piece to the bus the moment the kernel delivers it: nothing that reaches the master
+  is lost. A client that flushes its output before each packet (pypot calls ``flushOutput()``)
+  can still discard a packet inside the kernel, before it reaches the master (``pty_flush_buffer``
+  frees the master's flip buffer before ``flush_to_ldisc`` has moved it); no reader on this side
+  can prevent that (docs/servo-simulator.md, tools/bench_pypot.py).
 - a writer that writes reply bytes to the master when the bus says they have been transmitted.
 
 Baud rate: a pty carries no signal, but the rate a client sets is in the slave's termios, which
