@@ -135,6 +135,28 @@ def test_indirect_addresses_map_reads_writes_and_sync_reads():
     assert write(bus, 2, 1, 168, 662, 2).error == E.DATA_RANGE  # past the table
 
 
+def test_bulk_write_and_bulk_read_through_indirect_data():
+    bus = bus_of(SimServo(XM, 1), SimServo(XM, 2))
+    for dxl_id in (1, 2):
+        for k in range(4):  # Indirect Data 1-4 -> Goal Position, 29-32 -> Present Position
+            assert write(bus, 2, dxl_id, 168 + 2 * k, GOAL + k, 2).error == 0
+            assert write(bus, 2, dxl_id, 578 + 2 * k, PRESENT + k, 2).error == 0
+        assert write(bus, 2, dxl_id, TORQUE, 1, 1).error == 0
+    goals = [(1, 224, pk.le_bytes(1500, 4)), (2, 224, pk.le_bytes(2600, 4))]
+    bulk_write = pk.encode_instruction(0xFE, I.BULK_WRITE, pk.bulk_write_params(goals))
+    assert transact(bus, bulk_write) == b""  # broadcast: no status
+    assert bus.servo(1).goal_raw == 1500 and bus.servo(2).goal_raw == 2600
+    bus.advance(2.0)
+    params = pk.bulk_read_params([(1, 634, 4), (2, 634, 4)])
+    replies = pk.PacketSplitter(2, "status").feed(
+        transact(bus, pk.encode_instruction(0xFE, I.BULK_READ, params))
+    )
+    assert [(r.dxl_id, int.from_bytes(r.params, "little")) for r in replies] == [
+        (1, 1500),
+        (2, 2600),
+    ]
+
+
 def test_x330_has_one_block_of_twenty_indirect_items_at_208():
     bus = bus_of(SimServo(get_model("XL330-M288"), 1))
     assert read(bus, 2, 1, 168, 2) == 208 and read(bus, 2, 1, 206, 2) == 227

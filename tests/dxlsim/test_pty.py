@@ -133,6 +133,19 @@ def test_cli_refuses_bad_arguments(tmp_path, capsys):
     assert not os.path.lexists(tmp_path / "w")
 
 
+def test_cli_per_id_model_and_protocol_make_a_mixed_bus(tmp_path, capsys):
+    """The binding spelling of issue 12: --model per ID gives each servo its model's protocol,
+    --protocol per ID switches an X servo to 1.0; a protocol a model cannot speak is refused."""
+    from orientbridge.cli import main
+
+    link = tmp_path / "dxl"
+    args = ["simulate", "servos", "--ids", "1,2,3", "--model", "1:AX-12A,2:XM430-W350,3:XM430-W350"]
+    assert main([*args, "--protocol", "3:1", "--pty-link", str(link), "--duration", "0.05"]) == 0
+    assert "1:AX-12A (P1), 2:XM430-W350 (P2), 3:XM430-W350 (P1)" in capsys.readouterr().err
+    assert main([*args, "--protocol", "1:2", "--pty-link", str(link), "--duration", "0.05"]) == 2
+    assert "AX-12A speaks Protocol 1.0, not 2" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
