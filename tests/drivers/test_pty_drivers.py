@@ -152,9 +152,9 @@ def test_simulate_imu_refuses_what_is_not_an_imu(tmp_path):
 def test_witmotion_driver_reads_the_attitude():
     """The witmotion PyPI driver (`witmotion.IMU`) parses what ``imusim://witmotion`` sends: its
     quaternion (0x59, int16/32768) or angles (0x53, int16/32768 * 180 deg), whichever the
-    simulated unit streams, match the motion within that rounding."""
+    simulated unit streams, are those orientbridge decodes from the same bytes."""
     witmotion = driver("witmotion", "witmotion")
-    port, bridge = _served("imusim://witmotion?rate=20&motion=still")
+    tap, bridge = _served(f"imusim://witmotion?rate=20&{SWEEP}")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)
         deadline = time.monotonic() + 5
@@ -165,11 +165,19 @@ def test_witmotion_driver_reads_the_attitude():
             quat = None if quat is None or None in quat else quat
             angle = None if angle is None or None in angle else angle
         imu.close()
-        assert quat is not None or angle is not None
-        if quat is not None:
-            assert math.degrees(quat_angle(quat, port.sim.motion.q(0.0))) < 0.01
-        if angle is not None:
-            assert angle == pytest.approx((0.0, 0.0, 0.0), abs=0.01)  # still and level
     finally:
         bridge.stop()
-        port.close()
+        tap.close()
+    assert quat is not None or angle is not None
+    if quat is not None:
+        _, apart = _ours("witmotion", tap, quat)
+        assert apart < 1e-6
+    if angle is not None:  # (roll, pitch, yaw) deg; orientbridge's euler is (yaw, pitch, roll)
+        ours = [
+            tuple(math.degrees(a) for a in reversed(s.euler))
+            for s in get_parser("witmotion").feed(bytes(tap.rx), t_ns=0)
+            if s.euler is not None
+        ]
+        nearest = min(ours, key=lambda rpy: abs(rpy[2] - angle[2]))
+        assert nearest == pytest.approx(angle, abs=1e-9)
+        assert angle[:2] == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
