@@ -17,6 +17,7 @@ scan resumes after it).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -284,6 +285,21 @@ def prefix_sums(arr: np.ndarray) -> np.ndarray:
     return out
 
 
+def segment_sums(arr: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """sum(arr[a:b]) mod 256 (uint8) for each pair of ``starts``/``stops`` (a < b <= len(arr)).
+
+    One `np.add.reduceat` over the segments (and the gaps between them, thrown away): it reads
+    about the candidates' bytes once, a tenth of the cost of `prefix_sums` over all of ``arr``.
+    """
+    if not len(starts):
+        return np.zeros(0, dtype=np.uint8)
+    idx = np.empty(2 * len(starts), dtype=np.intp)
+    idx[0::2], idx[1::2] = starts, stops
+    if int(idx[1::2].max()) >= len(arr):  # a stop at the very end: reduceat needs an index
+        arr = np.concatenate((arr, np.zeros(1, dtype=np.uint8)))
+    return np.add.reduceat(arr, idx, dtype=np.uint8)[0::2]
+
+
 def pair_positions(arr: np.ndarray, first: int, second: int | None = None) -> np.ndarray:
     """Positions p with arr[p] == first (and arr[p + 1] == second when given)."""
     if second is None:
@@ -373,10 +389,23 @@ def _covered(pos: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarr
 
 
 def rows(arr: np.ndarray, starts: np.ndarray, length: int) -> np.ndarray:
-    """(N, length) uint8 copy of the frames starting at ``starts``."""
-    if not len(starts):
+    """(N, length) uint8 copy of the frames starting at ``starts`` (sorted).
+
+    Frames follow each other back to back between the rare garbage: each such run is copied
+    as one block (a reshape of the bytes), the odd frames by fancy indexing.
+    """
+    n = len(starts)
+    if not n:
         return np.zeros((0, length), dtype=np.uint8)
-    return np.lib.stride_tricks.sliding_window_view(arr, length)[starts]
+    gaps = np.flatnonzero(np.diff(starts) != length) + 1  # where a run of frames breaks
+    if len(gaps) > n // 16:  # mostly scattered frames: gather them one by one
+        return np.lib.stride_tricks.sliding_window_view(arr, length)[starts]
+    out = np.empty((n, length), dtype=np.uint8)
+    bounds = [0, *gaps.tolist(), n]
+    for a, b in itertools.pairwise(bounds):
+        first = int(starts[a])
+        out[a:b] = arr[first : first + (b - a) * length].reshape(b - a, length)
+    return out
 
 
 def field_view(block: np.ndarray, offset: int, dtype: str, count: int = 1) -> np.ndarray:
@@ -408,11 +437,17 @@ def zyx_to_quat(yaw, pitch, roll) -> np.ndarray:
 def normalise(q: np.ndarray):
     """(unit q, norms, ok mask) as `Parser.unit_quaternion` decides row by row."""
     w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    norm = w * w
+    norm += x * x
+    norm += y * y
+    norm += z * z
+    np.sqrt(norm, out=norm)
     with np.errstate(invalid="ignore"):
         ok = (norm > 1e-9) & np.isfinite(norm)
     with np.errstate(divide="ignore", invalid="ignore"):
         unit = q / norm[:, None]
+    if ok.all():
+        return unit, norm, ok
     return unit[ok], norm[ok], ok
 
 

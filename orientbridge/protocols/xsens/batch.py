@@ -47,13 +47,13 @@ def find_frames(arr: np.ndarray, bus_id: int | None) -> tuple[batch.Selection, n
     end = start + length + 1
     plausible = bid_ok & ~(has6 & (length > MAX_EXT_LEN))
     complete = plausible & has4 & (has6 | ~ext) & (end <= n)
-    sums = batch.prefix_sums(arr)
     cand, cend = p[complete], end[complete]
-    valid = (sums[cend] - sums[cand + 1]) == 0
+    valid = batch.segment_sums(arr, cand + 1, cend) == 0
     sel = batch.select_frames(n, cand, cend, valid, p[plausible & ~complete])
     data_start = start[complete][valid]
-    accepted = np.isin(cand[valid], sel.starts, assume_unique=True)
-    return sel, data_start[accepted]
+    if len(sel.starts) != len(data_start):  # some valid candidates lie inside accepted frames
+        data_start = data_start[np.searchsorted(cand[valid], sel.starts)]
+    return sel, data_start
 
 
 def decode(parser, arr: np.ndarray) -> batch.SampleBatch:
@@ -63,15 +63,23 @@ def decode(parser, arr: np.ndarray) -> batch.SampleBatch:
     stats = sel.stats
     mids = arr[sel.starts + 2] if len(sel.starts) else np.zeros(0, np.uint8)
     parts = []
-    others = np.flatnonzero(mids != MTDATA2)
-    for k in others.tolist():
-        parser._message(int(mids[k]), arr[data_start[k] : sel.ends[k] - 1].tobytes())
-    mt = np.flatnonzero(mids == MTDATA2)
+    is_mt = mids == MTDATA2
+    if not is_mt.all():
+        for k in np.flatnonzero(~is_mt).tolist():
+            parser._message(int(mids[k]), arr[data_start[k] : sel.ends[k] - 1].tobytes())
+        mt = np.flatnonzero(is_mt)
+    else:
+        mt = np.arange(len(mids))
     size = sel.ends[mt] - 1 - data_start[mt]
     normal = data_start[mt] - sel.starts[mt] == 4
     scalar = []
-    for length in np.unique(size[normal]).tolist():
-        group = mt[normal & (size == length)]
+    if len(size) and normal.all() and (size == size[0]).all():  # one output configuration
+        lengths, groups = [int(size[0])], [mt]
+    else:
+        lengths = np.unique(size[normal]).tolist()
+        groups = [mt[normal & (size == length)] for length in lengths]
+        scalar.extend(mt[~normal].tolist())
+    for length, group in zip(lengths, groups, strict=True):
         part = (
             _columns(parser, arr, sel.starts[group], int(length))
             if len(group) >= MIN_GROUP
@@ -81,7 +89,6 @@ def decode(parser, arr: np.ndarray) -> batch.SampleBatch:
             scalar.extend(group.tolist())
         else:
             parts.append(part)
-    scalar.extend(mt[~normal].tolist())
     if scalar:
         parts.append(_one_by_one(parser, arr, sel, data_start, sorted(scalar)))
     stats.unknown_frames += parser.stats.unknown_frames
@@ -108,17 +115,22 @@ def _layout(payload: bytes):
     return items
 
 
-def _floats(block, data_id, off, size, count):
+def _floats(cols, data_id, size, count):
+    """The floating values of one item, (N, count) float64, from ``cols`` (N, size) uint8 (a
+    view into the frames' rows)."""
     if count == 0 or size % count:
         return None
     width = size // count
-    cols = np.ascontiguousarray(block[:, off : off + size])
-    if width == 4:
-        if data_id & 0x3 == 1:
-            return cols.view(">i4").astype(np.float64) / 1048576.0
-        return cols.view(">f4").astype(np.float64)
-    if width == 8:
-        return cols.view(">f8").astype(np.float64)
+    if width in (4, 8):
+        if width == 4 and data_id & 0x3 == 1:
+            kind = ">i4"
+        else:
+            kind = ">f4" if width == 4 else ">f8"
+        values = cols.view(kind).astype(np.float64)  # a view: the last axis is contiguous
+        if kind == ">i4":
+            values /= 1048576.0
+        return values
+    cols = np.ascontiguousarray(cols)
     if width == 6:
         parts = cols.reshape(len(cols), count, 6)
         frac = np.ascontiguousarray(parts[:, :, :4]).view(">u4")[:, :, 0]
@@ -130,6 +142,9 @@ def _floats(block, data_id, off, size, count):
 def _uints(block, off, size):
     if not 1 <= size <= 8:
         return None
+    if size in (1, 2, 4, 8):
+        cols = np.ascontiguousarray(block[:, off : off + size])
+        return cols.view(f">u{size}")[:, 0].astype(np.int64)
     value = np.zeros(len(block), dtype=np.uint64)
     for k in range(size):
         value = value << np.uint64(8) | block[:, off + k].astype(np.uint64)
@@ -146,48 +161,53 @@ def _columns(parser, arr, starts, length):
         bases.setdefault(d & 0xFFF0, (d, off, size))
     if QUATERNION not in bases and EULER_ANGLES not in bases:
         return None  # e.g. rotation-matrix-only outputs: decoded frame by frame
-    block = batch.rows(arr, starts, length + 5)[:, 4:]
-    heads = np.concatenate([np.arange(off - 3, off) for _, off, _ in items])
-    same = (block[:, heads] == block[0, heads]).all(axis=1)
-    if not same.all():
-        return None
+    block = batch.rows(arr, starts + 4, length)  # the DATA of each frame
+    first = block[0]
+    for _, off, _ in items:  # every frame has the first one's item headers
+        if not (block[:, off - 3 : off] == first[off - 3 : off]).all():
+            return None
     decoded = {}
     for base, (data_id, off, size) in bases.items():
         if base in _COMPONENTS:
-            values = _floats(block, data_id, off, size, _COMPONENTS[base])
+            values = _floats(block[:, off : off + size], data_id, size, _COMPONENTS[base])
             if values is None:
                 return None
         else:
             values = _uints(block, off, size)
         decoded[base] = (values, data_id & 0xC)
-    part = {"offsets": starts, "ends": starts + length + 5}
+    ends = starts + length + 5
     if QUATERNION in decoded:
         q_raw, bits = decoded[QUATERNION]
+    euler = None
     if EULER_ANGLES in decoded:
         e, e_bits = decoded[EULER_ANGLES]
-        part["euler"] = e[:, [2, 1, 0]] * DEG
+        euler = e[:, [2, 1, 0]] * DEG
         if QUATERNION not in decoded:
-            eu = part["euler"]
-            q_raw, bits = batch.zyx_to_quat(eu[:, 0], eu[:, 1], eu[:, 2]), e_bits
+            q_raw, bits = batch.zyx_to_quat(euler[:, 0], euler[:, 1], euler[:, 2]), e_bits
     q, norm, ok = batch.normalise(q_raw)
-    parser.stats.bad_quaternions += int(np.count_nonzero(~ok))
-    part.update(offsets=starts[ok], ends=part["ends"][ok], q=q, q_norm=norm)
+    every = bool(ok.all())
+    parser.stats.bad_quaternions += 0 if every else int(np.count_nonzero(~ok))
+
+    def rows_ok(values):
+        return values if every else values[ok]
+
     world, body = FRAMES.get(bits, ("ENU", "FLU"))
-    part["frame"], part["body"] = [world] * len(q), [body] * len(q)
-    if "euler" in part:
-        part["euler"] = part["euler"][ok]
+    part = {"offsets": rows_ok(starts), "ends": rows_ok(ends), "q": q, "q_norm": norm,
+            "frame": world, "body": body}  # fmt: skip
+    if euler is not None:
+        part["euler"] = rows_ok(euler)
     for base, key in _VECTOR_FIELDS.items():
         if base in decoded:
-            part[key] = decoded[base][0][ok]
+            part[key] = rows_ok(decoded[base][0])
     if TEMPERATURE in decoded:
-        part["temp_c"] = decoded[TEMPERATURE][0][ok, 0]
+        part["temp_c"] = rows_ok(decoded[TEMPERATURE][0][:, 0])
     if SAMPLE_TIME_FINE in decoded:
-        part["device_t"] = decoded[SAMPLE_TIME_FINE][0][ok] / 10000.0
+        part["device_t"] = rows_ok(decoded[SAMPLE_TIME_FINE][0]) / 10000.0
     if PACKET_COUNTER in decoded:
-        part["seq"] = decoded[PACKET_COUNTER][0][ok]
+        part["seq"] = rows_ok(decoded[PACKET_COUNTER][0])
     status = decoded.get(STATUS_WORD, decoded.get(STATUS_BYTE))
     if status is not None:
-        part["status"] = status[0][ok]
+        part["status"] = rows_ok(status[0])
     return part
 
 
@@ -219,6 +239,16 @@ def _merge(name, parts, stats) -> batch.SampleBatch:
     parts = [p for p in parts if len(p["offsets"])]
     if not parts:
         return batch.empty_batch(name, stats)
+    if len(parts) == 1 and isinstance(parts[0]["frame"], str):  # one configuration: as is
+        p = parts[0]
+        euler = p.get("euler")
+        return batch.SampleBatch(
+            name, p["q"], p["q_norm"], p["offsets"], ends=p["ends"], frame=p["frame"],
+            body=p["body"], seq=p.get("seq"), device_t=p.get("device_t"), euler=euler,
+            euler_seq="ZYX" if euler is not None else None, accel=p.get("accel"),
+            gyro=p.get("gyro"), mag=p.get("mag"), temp_c=p.get("temp_c"),
+            status=p.get("status"), stats=stats,
+        )  # fmt: skip
     offsets = np.concatenate([p["offsets"] for p in parts])
     order = np.argsort(offsets, kind="stable")
     total = len(offsets)
@@ -240,8 +270,13 @@ def _merge(name, parts, stats) -> batch.SampleBatch:
             chunks.append(np.asarray(values, dtype=dtype).reshape(shape))
         return np.concatenate(chunks)[order]
 
-    frames = np.concatenate([np.asarray(p["frame"], dtype=object) for p in parts])[order]
-    bodies = np.concatenate([np.asarray(p["body"], dtype=object) for p in parts])[order]
+    def labels(key):
+        return np.concatenate([
+            np.full(len(p["offsets"]), p[key], dtype=object) if isinstance(p[key], str)
+            else np.asarray(p[key], dtype=object) for p in parts
+        ])[order]  # fmt: skip
+
+    frames, bodies = labels("frame"), labels("body")
     uniform = total and (frames == frames[0]).all() and (bodies == bodies[0]).all()
     euler = column("euler", 3, np.nan, np.float64)
     return batch.SampleBatch(
