@@ -30,7 +30,7 @@ from orientbridge.protocols.batch import ChunkDecoder, SampleBatch
 __all__ = ["CHUNK_BYTES", "Chunk", "ErrorEvent", "LogChunks", "samples_to_batch"]
 
 #: Received bytes decoded at a time (a few MB of arrays per chunk, whatever the log's length).
-CHUNK_BYTES = 1 << 18
+CHUNK_BYTES = 1 << 20
 
 #: Bytes a raw capture's window starts early (a frame cut by the start is then skipped).
 _FRAME_SLACK = 1024

@@ -84,9 +84,16 @@ def rows(values: np.ndarray, null: bytes = b"null") -> list[bytes]:
         text = _std(arr)
     else:  # orjson writes numbers under 1e-4 otherwise than repr: those rows are redone
         text = orjson.dumps(arr, option=orjson.OPT_SERIALIZE_NUMPY)
-    if null != b"null" and b"null" in text:
+    if null != b"null" and arr.dtype.kind == "f" and b"null" in text:
         text = text.replace(b"null", null)
-    out = text[2:-2].split(b"],[") if arr.ndim == 2 else text[1:-1].split(b",")
+    if arr.ndim == 2:  # "[[a,b],[c,d]]": split, then the brackets off the ends
+        out = text.split(b"],[")
+        out[0] = out[0][2:]
+        out[-1] = out[-1][:-2]
+    else:
+        out = text.split(b",")
+        out[0] = out[0][1:]
+        out[-1] = out[-1][:-1]
     if orjson is not None and arr.dtype.kind == "f":
         with np.errstate(invalid="ignore"):
             small = (np.abs(arr) < 1e-4) & (arr != 0)
@@ -100,75 +107,142 @@ def rows(values: np.ndarray, null: bytes = b"null") -> list[bytes]:
     return out
 
 
-def _assemble(template: bytes, cols: list[list[bytes]]) -> list[bytes]:
-    """``template % row`` for each row of the columns."""
-    return list(map(template.__mod__, zip(*cols, strict=True)))
+def weave(n: int, parts: list) -> list[bytes]:
+    """The pieces of ``n`` rows in order, ready for ``b"".join``: ``parts`` alternate constant
+    bytes (written in every row) and columns (a list of ``n`` pieces each), constants first
+    and last. One list built with slice assignments: no Python code runs per row."""
+    consts = [b"" if c is None else c for c in parts[0::2]]
+    cols = parts[1::2]
+    k = len(cols)
+    if k == 0:
+        return [consts[0]] * n
+    between = consts[-1] + consts[0]  # the end of a row and the start of the next, at once
+    out: list[bytes] = [between] * (2 * k * n + 1)
+    out[0] = consts[0]
+    for j, col in enumerate(cols):
+        out[1 + 2 * j :: 2 * k] = col
+        if 0 < j + 1 < k and consts[j + 1] != between:
+            out[2 + 2 * j :: 2 * k] = [consts[j + 1]] * n
+    out[-1] = consts[-1]
+    return out
 
 
 def _merge(n: int, groups) -> bytes:
-    """The lines of row groups ((row indices, lines), ...) joined in row order."""
+    """The lines of row groups ((row indices, `weave` pieces), ...) joined in row order."""
     if len(groups) == 1:
         return b"".join(groups[0][1])
     out = np.empty(n, dtype=object)
-    for index, lines in groups:
-        out[index] = lines
-    return b"".join(out.tolist())
+    for index, pieces in groups:  # JSON text holds no raw newline: split at the line ends
+        out[index] = b"".join(pieces).split(b"\n")[:-1]
+    return b"\n".join(out.tolist()) + b"\n"
 
 
 # ----------------------------------------------------------------------------- JSON Lines
 
 
 def _json(value) -> bytes:
-    return json.dumps(value).encode().replace(b"%", b"%%")
+    return json.dumps(value).encode()
+
+
+def _parts() -> list:
+    """A row layout being built: constants and columns alternating (see `weave`)."""
+    return [b""]
+
+
+def _const(parts: list, text: bytes) -> None:
+    parts[-1] += text
+
+
+def _column(parts: list, pieces: list[bytes]) -> None:
+    parts += [pieces, b""]
+
+
+#: Rows turned into text at a time: the pieces of a few thousand rows stay in the CPU's caches
+#: while they are joined (a whole chunk's are 30 % slower).
+TEXT_ROWS = 2048
+
+
+def _sliced(text_of, batch, *columns) -> bytes:
+    """``text_of(batch, *columns)`` computed `TEXT_ROWS` rows at a time, joined."""
+    n = len(batch)
+    if n <= TEXT_ROWS:
+        return text_of(batch, *columns)
+    out = []
+    for a in range(0, n, TEXT_ROWS):
+        part = slice(a, a + TEXT_ROWS)
+        out.append(text_of(batch.take(part), *(c if c is None else c[part] for c in columns)))
+    return b"".join(out)
 
 
 def jsonl_text(batch, t: np.ndarray | None) -> bytes:
     """JSON Lines of ``batch`` (one `sample_record` per line); ``t`` s per sample or None."""
+    return _sliced(_jsonl_text, batch, t)
+
+
+def _jsonl_text(batch, t: np.ndarray | None) -> bytes:
     n = len(batch)
     if n == 0:
         return b""
-    fields: list[tuple[bytes, np.ndarray, np.ndarray | None]] = []  # (template, values, present)
+    # (text before, values, present, text after) of the optional fields, in JSONL_KEYS order
+    fields: list[tuple[bytes, np.ndarray, np.ndarray, bytes]] = []
     if batch.seq is not None:
-        fields.append((b',"seq":%s', batch.seq, batch.seq != -1))
+        fields.append((b',"seq":', batch.seq, batch.seq != -1, b""))
     if batch.device_t is not None:
-        fields.append((b',"device_t":%s', batch.device_t, ~np.isnan(batch.device_t)))
+        fields.append((b',"device_t":', batch.device_t, ~np.isnan(batch.device_t), b""))
     if batch.euler is not None:
-        piece = b',"euler_deg":[%s],"euler_seq":' + _json(batch.euler_seq)
         with np.errstate(over="ignore"):  # a huge angle: inf, written as null
             degrees = batch.euler * (180.0 / np.pi)
-        fields.append((piece, degrees, ~np.isnan(batch.euler[:, 0])))
+        after = b'],"euler_seq":' + _json(batch.euler_seq)
+        fields.append((b',"euler_deg":[', degrees, ~np.isnan(batch.euler[:, 0]), after))
     for key in ("accel", "gyro", "mag"):
         value = getattr(batch, key)
         if value is not None:
-            fields.append((b',"' + key.encode() + b'":[%s]', value, ~np.isnan(value[:, 0])))
+            fields.append((b',"' + key.encode() + b'":[', value, ~np.isnan(value[:, 0]), b"]"))
     if batch.temp_c is not None:
-        fields.append((b',"temp_c":%s', batch.temp_c, ~np.isnan(batch.temp_c)))
+        fields.append((b',"temp_c":', batch.temp_c, ~np.isnan(batch.temp_c), b""))
     if batch.status is not None:
-        fields.append((b',"status":%s', batch.status, batch.status != -1))
-    head = b'{"protocol":' + _json(batch.protocol) + b',"q":[%s],"t":'
-    base = [rows(batch.q)]
-    if t is None:
-        head += b"null"
+        fields.append((b',"status":', batch.status, batch.status != -1, b""))
+    head = b'{"protocol":' + _json(batch.protocol) + b',"q":['
+    times = None if t is None else np.asarray(t, dtype=np.float64)
+    # rows are grouped by which optional fields they have (the same in all rows, nearly always)
+    fields = [f for f in fields if f[2].any()]  # a field no row has is left out
+    mixed = [k for k, f in enumerate(fields) if not f[2].all()]
+    if not mixed:
+        patterns, index = [np.ones(len(fields), bool)], [None]
     else:
-        head += b"%s"
-        base.append(rows(np.asarray(t, dtype=np.float64)))
-    # rows are grouped by which optional fields they have (all of them, nearly always)
-    present = np.column_stack([p for _, _, p in fields]) if fields else np.ones((n, 0), bool)
-    if present.all():
-        patterns, index = [np.ones(len(fields), bool)], [np.arange(n)]
-    else:
-        patterns, inverse = np.unique(present, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
-        index = [np.flatnonzero(inverse == k) for k in range(len(patterns))]
+        code = np.zeros(n, dtype=np.int64)  # which of the mixed fields a row has, as bits
+        for bit, k in enumerate(mixed):
+            code |= fields[k][2].astype(np.int64) << bit
+        codes = np.flatnonzero(np.bincount(code, minlength=1 << len(mixed))).tolist()
+        patterns, index = [], []
+        for c in codes:
+            pattern = np.ones(len(fields), bool)
+            for bit, k in enumerate(mixed):
+                pattern[k] = bool(c >> bit & 1)
+            patterns.append(pattern)
+            index.append(np.flatnonzero(code == c))
     groups = []
     for pattern, rows_at in zip(patterns, index, strict=True):
-        whole = len(rows_at) == n
-        template = head + b"".join(f[0] for f, on in zip(fields, pattern, strict=True) if on)
-        cols = base if whole else [[c[i] for i in rows_at.tolist()] for c in base]
-        for (_, values, _), on in zip(fields, pattern, strict=True):
+
+        def pick(values, rows_at=rows_at):
+            return values if rows_at is None else values[rows_at]
+
+        parts = _parts()
+        _const(parts, head)
+        _column(parts, rows(pick(batch.q)))
+        _const(parts, b'],"t":')
+        if times is None:
+            _const(parts, b"null")
+        else:
+            _column(parts, rows(pick(times)))
+        for (before, values, _, after), on in zip(fields, pattern.tolist(), strict=True):
             if on:
-                cols.append(rows(values if whole else values[rows_at]))
-        groups.append((rows_at, _assemble(template + b"}\n", cols)))
+                _const(parts, before)
+                _column(parts, rows(pick(values)))
+                _const(parts, after)
+        _const(parts, b"}\n")
+        count = n if rows_at is None else len(rows_at)
+        groups.append((rows_at, weave(count, parts)))
     return _merge(n, groups)
 
 
@@ -178,42 +252,64 @@ def jsonl_text(batch, t: np.ndarray | None) -> bytes:
 def csv_text(batch, t: np.ndarray | None, euler_deg: np.ndarray, margin_deg: np.ndarray) -> bytes:
     """CSV rows (no header) of ``batch`` in `orientbridge.output.csv_columns` order, given q's
     Euler angles (N, 3) and gimbal-lock margins (N,) in degrees."""
+    return _sliced(_csv_text, batch, t, euler_deg, margin_deg)
+
+
+def _csv_text(batch, t, euler_deg, margin_deg) -> bytes:
     n = len(batch)
     if n == 0:
         return b""
-    nan = np.full(n, np.nan)
 
     def vec(value):
         """A vector column; one whose first component is NaN is absent: all its cells empty."""
         if value is None:
-            return np.full((n, 3), np.nan)
+            return None
         absent = np.isnan(value[:, 0])
         if absent.any() and not np.isnan(value[absent]).all():
             value = value.copy()
             value[absent] = np.nan
         return value
 
-    first = np.column_stack((nan if t is None else np.asarray(t, dtype=np.float64),
-                             nan if batch.device_t is None else batch.device_t))  # fmt: skip
-    middle = np.column_stack((batch.q, euler_deg, margin_deg))
     with np.errstate(over="ignore"):  # a huge angle: inf, an empty cell
         device = None if batch.euler is None else batch.euler * (180.0 / np.pi)
-    sensors = np.column_stack(
-        (vec(device), vec(batch.accel), vec(batch.gyro), vec(batch.mag),
-         nan if batch.temp_c is None else batch.temp_c)
-    )  # fmt: skip
-    cols = [rows(first, b""), _ints(batch.seq, n), rows(middle, b"")]
     if batch.euler is None:
-        seq_cell = b""
+        euler_seq = b""
     elif np.isnan(batch.euler[:, 0]).any():
-        seq_cell = b"%s"
-        cols.append(_blank([batch.euler_seq.encode()] * n, np.isnan(batch.euler[:, 0])))
+        euler_seq = _blank([batch.euler_seq.encode()] * n, np.isnan(batch.euler[:, 0]))
     else:
-        seq_cell = batch.euler_seq.encode().replace(b"%", b"%%")
-    cols += [rows(sensors, b""), _ints(batch.status, n)]
-    tail = batch.protocol.encode().replace(b"%", b"%%")
-    template = b"%s,%s,%s," + seq_cell + b",%s,%s," + tail + b"\n"
-    return b"".join(_assemble(template, cols))
+        euler_seq = batch.euler_seq.encode()
+    cells = [  # (kind, values or None, number of cells): "f" floats, "i" integers, "s" text
+        ("f", t, 1), ("f", batch.device_t, 1), ("i", batch.seq, 1), ("f", batch.q, 4),
+        ("f", euler_deg, 3), ("f", margin_deg, 1), ("s", euler_seq, 1), ("f", vec(device), 3),
+        ("f", vec(batch.accel), 3), ("f", vec(batch.gyro), 3), ("f", vec(batch.mag), 3),
+        ("f", batch.temp_c, 1), ("i", batch.status, 1), ("s", batch.protocol.encode(), 1),
+    ]  # fmt: skip
+    segments: list = []  # bytes (constant cells) or a column of pieces, comma-separated
+    run: list[np.ndarray] = []  # adjacent present float cells, written in one call
+    for kind, values, count in cells:
+        if kind == "f" and values is not None:
+            run.append(values)
+            continue
+        if run:
+            block = run[0] if len(run) == 1 else np.column_stack(run)
+            segments.append(rows(np.asarray(block, dtype=np.float64), b""))
+            run = []
+        if values is None:  # absent: empty cells
+            segments.append(b"," * (count - 1))
+        elif kind == "i":
+            segments.append(_ints(values, n))
+        else:
+            segments.append(values)
+    parts = _parts()
+    for k, segment in enumerate(segments):
+        if k:
+            _const(parts, b",")
+        if isinstance(segment, bytes):
+            _const(parts, segment)
+        else:
+            _column(parts, segment)
+    _const(parts, b"\n")
+    return b"".join(weave(n, parts))
 
 
 def _ints(values: np.ndarray | None, n: int) -> list[bytes]:
