@@ -70,9 +70,25 @@ _MEASURE = (
 )
 
 
+def child_env(pycache: Path) -> dict[str, str]:
+    """The commands' environment: this tree first, and its modules compiled once into
+    ``pycache`` as an installed package's are (pip compiles them when it installs), so that
+    no command pays for compiling orientbridge's sources (~1 s of CPU) in its figure."""
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONPYCACHEPREFIX=str(pycache))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(REPO / "orientbridge")],
+        env=env, check=True, stdout=subprocess.DEVNULL,
+    )  # fmt: skip
+    return env
+
+
+ENV: dict[str, str] = {}
+
+
 def run(argv: list[str], protocol: str) -> tuple[float, float, int]:
     """(wall s, CPU s, peak RSS kB) of ``orientbridge ARGV`` as a process of its own."""
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env = ENV or dict(os.environ, PYTHONPATH=str(REPO))
     cmd = [sys.executable, "-m", "orientbridge", *argv, "--protocol", protocol]
     start = time.perf_counter()
     done = subprocess.run(
@@ -231,6 +247,7 @@ def main() -> None:
     protocols = [p for p in args.protocols.split(",") if p]
     commands = [c for c in args.commands.split(",") if c]
     tmp = Path(tempfile.mkdtemp(prefix="bench-logs-"))
+    ENV.update(child_env(tmp / "pycache"))
     python = sys.version.split()[0]
     print(f"orientbridge log benchmark: {RATE:g} Hz simulated devices, python {python}, "
           f"{os.cpu_count()} cores")  # fmt: skip
