@@ -144,6 +144,38 @@ def test_a_nack_is_decoded_and_the_unit_still_resumed():
     assert not port.device.idle
 
 
+def test_streams_by_their_legacy_ids_as_a_generation_5_unit_takes_them():
+    device = SimulatedMip(SimulatedImu("mip").samples_at)
+    # GX5-35 DCP p.42: IMU stream off / on (Datastream Control, legacy stream id 1); the ACK
+    # computed from the DCP's ACK field layout
+    assert replies(device, h("75 65 0C 05 05 11 01 01 00 03 19"), 0.0) == [
+        h("75 65 0C 04 04 F1 11 00 F0 CC")
+    ]
+    assert device.enabled[0x80] is False and device.enabled[0x82] is True
+    replies(device, h("75 65 0C 05 05 11 01 01 01 04 1A"), 0.1)
+    assert device.enabled[0x80] is True
+    (nack,) = replies(device, cmd.command(cmd.DATASTREAM, bytes((1, 2, 1))), 0.2)
+    assert cmd.split_packets(nack)[0].ack(0x11) == 3  # no GNSS stream on this unit
+
+
+def test_a_unit_that_takes_only_legacy_stream_ids_is_set_up_with_them():
+    port = open_port(URL)
+    device = port.device
+    seen = []
+
+    def generation_5(self, data, now):  # the descriptor set refused, as a 3DM-GX5 does
+        seen.append(data[1])
+        return (3, []) if data[1] >= 0x80 else SimulatedMip._datastream(self, data, now)
+
+    device._HANDLERS = {**SimulatedMip._HANDLERS, cmd.DATASTREAM: generation_5}
+    link = Link(port, get_parser("mip"), timeout=0.2)
+    report = run_setup(link, "mip", SetupRequest(rate=100, outputs=("quaternion", "mag")))
+    assert report.rate == 100 and report.measured_rate == pytest.approx(100, rel=1e-3)
+    # the sensor set's try by its set number, then legacy 1; the filter's straight by legacy 3
+    assert seen == [0x80, 1, 3]
+    assert device.enabled == {0x80: True, 0x82: True}
+
+
 def test_baud_moves_and_the_unit_is_heard_there():
     port = open_port(URL, baudrate=115200)
     link = Link(port, get_parser("mip"), timeout=0.2)

@@ -30,6 +30,7 @@ FIELD_ACK = 0xF1
 PING = (BASE_SET, 0x01)
 SET_IDLE = (BASE_SET, 0x02)
 DEVICE_INFO = (BASE_SET, 0x03)
+DEVICE_DESCRIPTORS = (BASE_SET, 0x04)
 RESUME = (BASE_SET, 0x06)
 RESET = (BASE_SET, 0x7E)
 MESSAGE_FORMAT = (COMMAND_SET, 0x0F)
@@ -37,10 +38,20 @@ BASE_RATE = (COMMAND_SET, 0x0E)
 DATASTREAM = (COMMAND_SET, 0x11)
 DEVICE_SETTINGS = (COMMAND_SET, 0x30)
 UART_BAUD = (COMMAND_SET, 0x40)
+#: Datastream Control's legacy stream ids, which Generation 5 units (3DM-GX5, CV5) take instead
+#: of the descriptor set (mip_sdk commands_3dm.h: LEGACY_IMU_STREAM 1, LEGACY_GNSS_STREAM 2,
+#: LEGACY_FILTER_STREAM 3; 0 = all streams)
+LEGACY_STREAM = {0x80: 1, 0x81: 2, 0x82: 3}
 #: function selectors of the settings commands
 APPLY, READ, SAVE, LOAD, DEFAULT = 1, 2, 3, 4, 5
 #: reply data field descriptor of each command that answers with data
-REPLY_FIELD = {DEVICE_INFO: 0x81, MESSAGE_FORMAT: 0x8F, BASE_RATE: 0x8E, UART_BAUD: 0x87}
+REPLY_FIELD = {
+    DEVICE_INFO: 0x81,
+    DEVICE_DESCRIPTORS: 0x82,
+    MESSAGE_FORMAT: 0x8F,
+    BASE_RATE: 0x8E,
+    UART_BAUD: 0x87,
+}
 #: ACK/NACK error codes (3DM-CV7 manual, MIP common types)
 ACK_CODES = {
     0: "OK",

@@ -56,6 +56,14 @@ _NAMES.update(
 _ATTITUDE = {FILTER_SET: (0x03, 0x05), SENSOR_SET: (0x0A, 0x0C)}
 
 
+class _Nack(DeviceRefused):
+    """A NACK field's refusal, with its error ``code``."""
+
+    def __init__(self, message: str, code: int) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def _firmware(version: int) -> str:
     """MicroStrain's X.Y.ZZ notation of the u16 firmware version (1106 -> 1.1.06, mip_sdk)."""
     return f"{version // 1000}.{version // 100 % 10}.{version % 100:02d}"
@@ -74,6 +82,7 @@ class MipSetup(DeviceSetup):
     def __init__(self, link) -> None:
         super().__init__(link)
         self._idled = False
+        self._legacy_streams = False  # a Generation 5 unit: streams by their legacy ids
 
     @classmethod
     def check(cls, request: SetupRequest) -> None:
@@ -94,7 +103,7 @@ class MipSetup(DeviceSetup):
                     continue
                 if code:
                     meaning = cmd.ACK_CODES.get(code, "unknown code")
-                    raise DeviceRefused(f"mip answered NACK {code} ({meaning}) to {what}")
+                    raise _Nack(f"mip answered NACK {code} ({meaning}) to {what}", code)
                 return packet
             return None
 
@@ -119,9 +128,20 @@ class MipSetup(DeviceSetup):
         self.send(cmd.MESSAGE_FORMAT, body, f"Message Format {desc_set:#04x}")
 
     def _stream_on(self, desc_set: int) -> None:
-        self.send(
-            cmd.DATASTREAM, bytes((cmd.APPLY, desc_set, 1)), f"Datastream Control {desc_set:#04x}"
-        )
+        """Datastream Control on for ``desc_set``: newer units take the descriptor set, a
+        Generation 5 unit only its legacy stream id (mip_sdk); an invalid-parameter NACK to the
+        set is answered by trying the legacy id, which the rest of the set-up then uses."""
+        what = f"Datastream Control {desc_set:#04x}"
+        legacy = cmd.LEGACY_STREAM[desc_set]
+        if not self._legacy_streams:
+            try:
+                self.send(cmd.DATASTREAM, bytes((cmd.APPLY, desc_set, 1)), what)
+                return
+            except _Nack as refused:
+                if refused.code != 3:  # invalid parameter: the set is not a stream it knows
+                    raise
+            self._legacy_streams = True
+        self.send(cmd.DATASTREAM, bytes((cmd.APPLY, legacy, 1)), f"{what} (legacy id {legacy})")
 
     def _idle(self) -> None:
         self.send(cmd.SET_IDLE, b"", "Set to Idle")

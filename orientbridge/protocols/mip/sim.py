@@ -165,6 +165,10 @@ MIP_BAUDS = (9600, 19200, 115200, 230400, 460800, 921600)
 _INFO = (b"3DM-GX5-25", b"6251-4220", b"0000000001", b"imusim", b"5g, 300dps")
 
 
+#: legacy stream id -> the set it streams, for the simulated unit's streams
+_LEGACY_SETS = {cmd.LEGACY_STREAM[s]: s for s in FIELDS}
+
+
 def _text16(text: bytes) -> bytes:
     return text[:16].ljust(16, b" ")
 
@@ -222,6 +226,12 @@ class _Answers:
         info = struct.pack(">H", 1000) + b"".join(_text16(t) for t in _INFO)
         return 0, [(0x81, info)]
 
+    def _descriptors(self, data, now):
+        """Get Device Descriptors: every command it answers and every field it can stream, as
+        u16 (set << 8 | descriptor)."""
+        known = [*self._HANDLERS, *((s, d) for s, fields in FIELDS.items() for d in fields)]
+        return 0, [(0x82, b"".join(bytes(which) for which in known))]
+
     def _reset(self, data, now):
         self.formats = self.startup
         self.idle = False
@@ -262,6 +272,8 @@ class _Answers:
 
     def _datastream(self, data, now):
         selector, desc_set, enable = data[0], data[1], data[2]
+        # a stream by its descriptor set (newer units) or its legacy id (Generation 5: 1, 3)
+        desc_set = _LEGACY_SETS.get(desc_set, desc_set)
         if selector != cmd.APPLY or desc_set not in (0, *FIELDS):
             return 3, []
         for s in FIELDS if desc_set == 0 else (desc_set,):
@@ -290,6 +302,7 @@ class _Answers:
         cmd.PING: _ping,
         cmd.SET_IDLE: _idle,
         cmd.DEVICE_INFO: _info,
+        cmd.DEVICE_DESCRIPTORS: _descriptors,
         cmd.RESUME: _resume,
         cmd.RESET: _reset,
         cmd.MESSAGE_FORMAT: _message_format,
