@@ -57,3 +57,14 @@ def test_rotation_vector_is_the_motion_and_what_orientbridge_decodes(bno):
     (w, x, y, z) = ours[-1].q
     norm = math.sqrt(real * real + i * i + j * j + k * k)
     assert (w, x, y, z) == pytest.approx((real / norm, i / norm, j / norm, k / norm), abs=1e-12)
+
+
+def test_gravity_and_linear_acceleration_reports(bno):
+    sensor, port, _ = bno
+    sensor.enable_feature(adafruit_bno08x.BNO_REPORT_GRAVITY)
+    sensor.enable_feature(adafruit_bno08x.BNO_REPORT_LINEAR_ACCELERATION)
+    assert {0x04, 0x06} <= set(port.device.features)
+    time.sleep(0.12)  # a few reports at the driver's 50 ms interval
+    # a sweep turns about the vertical: gravity stays on the chip's z, nothing accelerates it
+    assert sensor.gravity == pytest.approx((0.0, 0.0, 9.80665), abs=2 / 256)  # Q8 m/s^2
+    assert sensor.linear_acceleration == pytest.approx((0.0, 0.0, 0.0), abs=2 / 256)

@@ -10,7 +10,8 @@ every sensor off: at power-on (and after a reset command) it sends the SHTP adve
 Initialize response (channel 2), then waits for the host. It answers an advertise request with
 the advertisement, a Product ID Request (0xF9) with a Product ID Response (0xF8), Set Feature
 (0xFD) with a Get Feature Response (0xFC) carrying the interval it uses and then reports at that
-interval (interval 0 switches one off), Get Feature Request (0xFE) with 0xFC, a UART
+interval (interval 0 switches one off; it offers the rotation vectors, accelerometer, gyroscope,
+magnetometer, linear acceleration and gravity), Get Feature Request (0xFE) with 0xFC, a UART
 buffer-status query with the buffer status. Host frames may come stuffed (as CEVA's driver sends
 them) or not (Adafruit's), split across writes anywhere; what it cannot read it ignores, as the
 chip does. `encode_rotation_vector` is its rotation-vector frame as a function.
@@ -62,10 +63,11 @@ REPORT_GET_FEATURE_REQUEST = 0xFE
 EXEC_RESET, EXEC_ON, EXEC_SLEEP = 1, 2, 3
 #: The shortest report interval (us) of each sensor the simulator offers: the maximum rates of
 #: the BNO080 datasheet (rotation vectors 400 Hz, geomagnetic 90 Hz, accelerometer 500 Hz,
-#: gyroscope 400 Hz, magnetometer 100 Hz). A faster request is served at this interval.
+#: gyroscope 400 Hz, magnetometer 100 Hz, linear acceleration and gravity 400 Hz). A faster
+#: request is served at this interval.
 FASTEST_US = {
-    0x01: 2000, 0x02: 2500, 0x03: 10000, 0x05: 2500, 0x08: 2500, 0x09: 11112,
-    0x28: 2500, 0x29: 2500,
+    0x01: 2000, 0x02: 2500, 0x03: 10000, 0x04: 2500, 0x05: 2500, 0x06: 2500, 0x08: 2500,
+    0x09: 11112, 0x28: 2500, 0x29: 2500,
 }  # fmt: skip
 #: The Product ID the simulated hub reports: reset cause, SW version major, minor, part
 #: number, build, patch (an example; the part number is the one the datasheet's RVC banner
@@ -276,15 +278,30 @@ def encode_rotation_vector(sample: Sample, report_id: int = 0x05, status: int = 
 
 
 #: Q points of the 3-axis reports: accelerometer m/s^2 (Q8), gyroscope rad/s (Q9),
-#: magnetometer uT (Q4).
-_VECTOR_Q = {0x01: ("accel", 8), 0x02: ("gyro", 9), 0x03: ("mag", 4)}
+#: magnetometer uT (Q4), linear acceleration and gravity m/s^2 (Q8).
+_VECTOR_Q = {0x01: 8, 0x02: 9, 0x03: 4, 0x04: 8, 0x06: 8}
+
+
+def _vector(sample: Sample, report_id: int) -> tuple[float, float, float]:
+    """The 3-axis value a report holds for ``sample``, in chip axes: its accel, gyro or mag
+    (zeros when absent); gravity, the world's up (g) seen from the chip, as an accelerometer at
+    rest reads it; linear acceleration, the accelerometer's reading less gravity."""
+    if report_id in (0x04, 0x06):
+        w, x, y, z = sample.q  # chip axes to the world (z up)
+        gravity = (2 * (x * z - w * y) * G, 2 * (y * z + w * x) * G, (1 - 2 * (x * x + y * y)) * G)
+        if report_id == 0x06:
+            return gravity
+        accel = sample.accel if sample.accel is not None else gravity
+        return tuple(a - g for a, g in zip(accel, gravity, strict=True))
+    name = {0x01: "accel", 0x02: "gyro", 0x03: "mag"}[report_id]
+    return getattr(sample, name) or (0.0, 0.0, 0.0)
 
 
 def encode_vector_report(sample: Sample, report_id: int) -> bytes:
-    """A UART frame holding a base timestamp and one accelerometer (0x01), gyroscope (0x02)
-    or magnetometer (0x03) report for ``sample`` (its accel, gyro, mag; zeros when absent)."""
-    name, q = _VECTOR_Q[report_id]
-    vector = getattr(sample, name) or (0.0, 0.0, 0.0)
+    """A UART frame holding a base timestamp and one accelerometer (0x01), gyroscope (0x02),
+    magnetometer (0x03), linear acceleration (0x04) or gravity (0x06) report for ``sample``."""
+    q = _VECTOR_Q[report_id]
+    vector = _vector(sample, report_id)
     seq = (sample.seq or 0) & 0xFF
     values = (max(-32768, min(32767, round(v * (1 << q)))) for v in vector)
     report = struct.pack("<BBBB3h", report_id, seq, 3, 0, *values)

@@ -4,6 +4,7 @@ the interval used, nothing before; stuffed and unstuffed host frames; bad input 
 
 import struct
 
+import numpy as np
 import pytest
 
 from orientbridge.imusim import SimulatedImu
@@ -130,3 +131,28 @@ def test_a_buffer_status_query_gets_the_free_space():
     drain(device, 0)
     device.write(b"\x7e\x00\x7e", 1.0)
     assert drain(device, 1.0) == [(1.0, b"\x7e\x00\x00\x01\x7e")]
+
+
+def _report_values(frame):
+    """(report id, its three int16) of a hub frame holding one 3-axis report, unstuffed here."""
+    body = frame[2:-1].replace(b"\x7d\x5e", b"\x7e").replace(b"\x7d\x5d", b"\x7d")
+    report = body[4 + 5 :]  # SHTP header, then the base timestamp record (0xFB + 4 bytes)
+    return report[0], struct.unpack_from("<3h", report, 4)
+
+
+def test_gravity_and_linear_acceleration_reports_follow_the_orientation():
+    from scipy.spatial.transform import Rotation
+
+    imu = SimulatedImu("bno08x-shtp", motion="tumble", seed=1)
+    device = SimulatedBno08xShtp(imu.samples_at)
+    drain(device, 0)
+    device.write(set_feature(0x06, 20_000) + set_feature(0x04, 20_000), 0.0)
+    out = [(t, f) for t, f in drain(device, 1.0) if f[4] == 3]  # the input channel's reports
+    assert {_report_values(f)[0] for _, f in out} == {0x04, 0x06}
+    for t, f in out:
+        rid, raw = _report_values(f)
+        (sample,) = imu.samples_at(np.array([t]))
+        w, x, y, z = sample.q
+        up_in_chip = Rotation.from_quat([x, y, z, w]).inv().apply([0.0, 0.0, 9.80665])
+        expected = up_in_chip if rid == 0x06 else np.asarray(sample.accel) - up_in_chip
+        assert np.array(raw) / 256 == pytest.approx(expected, abs=1 / 256)  # Q8 m/s^2
