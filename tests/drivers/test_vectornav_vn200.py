@@ -51,3 +51,15 @@ def test_model_and_the_error_path(vn):
     assert sensor._read_register(1)[0].startswith("VN-100")
     with pytest.raises(vectornav.VN200Error):
         sensor._send_command("VNRRG,99")  # an unknown register: $VNERR,08
+
+
+def test_the_drivers_other_register_reads_are_answered(vn):
+    sensor, _ = vn
+    assert sensor.read_hardware_revision() == 1
+    still = sensor.read_mag_accel_gyro()
+    assert still["accel_z"] == pytest.approx(-9.80665, abs=1e-3)  # still, z down
+    assert [still[f"gyro_{a}"] for a in "xyz"] == [0.0, 0.0, 0.0]
+    assert sensor.read_accel()["accel_z"] == still["accel_z"]
+    assert sensor.read_imu()["temperature"] == 25.0
+    body = sensor.read_ypr_body_accel_gyro()  # gravity removed: a unit at rest reads ~0
+    assert [body[f"body_accel_{a}"] for a in "xyz"] == pytest.approx([0, 0, 0], abs=1e-3)

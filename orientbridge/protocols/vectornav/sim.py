@@ -3,8 +3,9 @@ the host, from the VN-100 and VN-200 user manuals.
 
 `SimulatedVectorNav` is the device ``imusim://vectornav`` hosts: it streams its asynchronous
 ASCII output (register 6, ADOR: ``$VNQMR`` by default, or ``$VNYPR``, ``$VNQTN``, ``$VNYMR``, off)
-at register 7's rate (ADOF: the URL's ``rate``) and, between those lines, answers ``$VNRRG`` (read
-register), ``$VNWRG`` (write register: echoed), ``$VNASY`` (pause / resume the output), ``$VNWNV``
+at register 7's rate (ADOF: the URL's ``rate``) and, between those lines, answers ``$VNRRG``
+(read register: identity, output settings, the attitude and sensor measurement registers),
+``$VNWRG`` (write register: echoed), ``$VNASY`` (pause / resume the output), ``$VNWNV``
 (save, ~500 ms), ``$VNRFS`` and ``$VNRST``, and ``$VNERR,<code>`` for what it cannot do (bad
 checksum 03, unknown command 04, too few / many parameters 05 / 06, bad value 07, unknown
 register 08, read-only register 09, input line too long 02). `encode_sample` (``$VNQMR`` /
@@ -22,7 +23,7 @@ import numpy as np
 
 from orientbridge.protocols.base import Sample
 from orientbridge.protocols.checksums import xor8
-from orientbridge.protocols.conversions import GAUSS_PER_UT
+from orientbridge.protocols.conversions import GAUSS_PER_UT, G
 from orientbridge.protocols.frames import to_device_frame
 from orientbridge.protocols.simulated import SimulatedDevice
 from orientbridge.protocols.vectornav.parser import crc16_xmodem, encode_ascii
@@ -34,6 +35,7 @@ __all__ = [
     "encode_binary",
     "encode_register",
     "encode_sample",
+    "sensor_register",
 ]
 
 #: ADOR values the simulated unit streams -> the sentence (VNLIB AsciiAsync; VN-100 §5.2.7).
@@ -44,8 +46,16 @@ OUTPUT_RATES = (1, 2, 4, 5, 10, 20, 25, 40, 50, 100, 200)
 BAUDS = (9600, 19200, 38400, 57600, 115200, 128000, 230400, 460800, 921600)
 #: The registers the simulated unit reads back: id -> the sentence of its output form.
 _MEASUREMENTS = {8: "VNYPR", 9: "VNQTN", 15: "VNQMR", 27: "VNYMR"}
-#: Model and firmware it reports (registers 1 and 4; a real VN-100T answered this model string).
-MODEL, FIRMWARE, SERIAL_NUMBER = "VN-100T-CR", "2.1.0.0", "0100000001"
+#: The VN-100's other measurement registers (their ADOR twins VNMAG 10, VNACC 11, VNGYR 12,
+#: VNMAR 13, VNIMU 19, VNYBA 16): magnetic (17), acceleration (18), angular rate (19), all three
+#: (20), IMU (54: mag, accel, gyro, temperature, pressure) and yaw, pitch, roll with the true
+#: body acceleration (gravity removed) and rates (239), the register ids vectornav-vn200 reads.
+SENSOR_REGISTERS = (17, 18, 19, 20, 54, 239)
+#: Model, hardware revision (register 2), firmware and serial number it reports (a real VN-100T
+#: answered this model string; the others are the simulated unit's own).
+MODEL, HARDWARE_REVISION, FIRMWARE, SERIAL_NUMBER = "VN-100T-CR", "1", "2.1.0.0", "0100000001"
+#: What register 54 says when the sample has no temperature (degC) and the pressure (kPa).
+TEMPERATURE_C, PRESSURE_KPA = 25.0, 101.325
 #: Input buffer of the unit: a longer line is refused with error 2 (VN-200 UM004 §4.5).
 MAX_INPUT = 256
 #: Seconds a ``$VNWNV`` takes; commands meanwhile are answered after it (VN-100 UM001 §5.1.3).
@@ -156,7 +166,7 @@ class SimulatedVectorNav(SimulatedDevice):
             self._error(7, now)
             return None
         reg = int(args[0])
-        if reg not in (1, 3, 4, 5, 6, 7, *_MEASUREMENTS):
+        if reg not in (1, 2, 3, 4, 5, 6, 7, *_MEASUREMENTS, *SENSOR_REGISTERS):
             self._error(8, now)
             return None
         return reg
@@ -175,7 +185,11 @@ class SimulatedVectorNav(SimulatedDevice):
             values = sentence[1 : sentence.index(b"*")].decode().split(",")[1:]
             self._reply(",".join(["VNRRG", rid, *values]), now)
             return
-        value = {1: MODEL, 3: SERIAL_NUMBER, 4: FIRMWARE}.get(reg)
+        if reg in SENSOR_REGISTERS:
+            (sample,) = self.truth(np.array([now]))
+            self._reply(",".join(["VNRRG", rid, *sensor_register(reg, sample)]), now)
+            return
+        value = {1: MODEL, 2: HARDWARE_REVISION, 3: SERIAL_NUMBER, 4: FIRMWARE}.get(reg)
         if value is None:
             value = f"{self.registers[reg]:g}"
         self._reply(",".join(["VNRRG", rid, value, *args[1:]]), now)
@@ -262,6 +276,34 @@ def encode_register(sentence: str, sample: Sample) -> bytes:
     accel = [f"{c:+07.3f}" for c in _vec(sample.accel)]
     gyro = [f"{c:+.6f}" for c in _vec(sample.gyro)]
     return encode_ascii("VNYMR", ypr + mag + accel + gyro)
+
+
+def sensor_register(reg: int, sample: Sample) -> list[str]:
+    """The values of measurement register ``reg`` (one of `SENSOR_REGISTERS`) for ``sample``, in
+    NED/FRD: mag gauss, accel m/s^2, gyro rad/s as in ``$VNYMR``; temperature degC, pressure
+    kPa; register 239's true body acceleration is the accelerometer's reading less gravity's."""
+    sample = to_device_frame(sample, "NED", "FRD")
+    mag = [f"{c * GAUSS_PER_UT:+.4f}" for c in _vec(sample.mag)]
+    accel = [f"{c:+07.3f}" for c in _vec(sample.accel)]
+    gyro = [f"{c:+.6f}" for c in _vec(sample.gyro)]
+    if reg == 17:
+        return mag
+    if reg == 18:
+        return accel
+    if reg == 19:
+        return gyro
+    if reg == 20:
+        return mag + accel + gyro
+    if reg == 54:
+        temp = sample.temp_c if sample.temp_c is not None else TEMPERATURE_C
+        return mag + accel + gyro + [f"{temp:+05.1f}", f"{PRESSURE_KPA:+07.3f}"]
+    w, x, y, z = sample.q  # body (FRD) to NED: at rest the accelerometer reads -g along down
+    at_rest = (-2 * (x * z - w * y) * G, -2 * (y * z + w * x) * G, -(1 - 2 * (x * x + y * y)) * G)
+    reading = sample.accel if sample.accel is not None else at_rest
+    body = [f"{a - r:+07.3f}" for a, r in zip(reading, at_rest, strict=True)]
+    ypr = encode_register("VNYPR", sample)
+    angles = ypr[1 : ypr.index(b"*")].decode().split(",")[1:]
+    return angles + body + gyro
 
 
 def _vec(v: tuple[float, float, float] | None) -> tuple[float, float, float]:

@@ -1,6 +1,8 @@
 """The simulated VN-100 answers between its asynchronous outputs as the manuals say: register
 reads and writes (echoed), pause/resume, save, and $VNERR for what it cannot do."""
 
+import dataclasses
+
 import pytest
 
 from orientbridge.imusim import SimulatedImu
@@ -115,3 +117,42 @@ def test_a_baud_change_is_echoed_at_the_old_rate_then_applies():
     device = unit()
     answer(device, "$VNWRG,05,921600*53\r\n", 0.1)
     assert device.baud_at(0.1011) is None and device.baud_at(0.2) == 921600
+
+
+def _values(device, register, now):
+    (reply,) = answer(device, xor(f"VNRRG,{register}"), now)
+    assert reply.startswith(f"$VNRRG,{register},")
+    return [float(v) for v in reply[: reply.index("*")].split(",")[2:]]
+
+
+def test_the_other_measurement_registers_hold_what_vnymr_holds():
+    device = unit()
+    ymr = _values(device, 27, 0.5)  # yaw, pitch, roll, mag, accel, gyro
+    assert _values(device, 17, 0.5) == ymr[3:6]
+    assert _values(device, 18, 0.5) == ymr[6:9]
+    assert _values(device, 19, 0.5) == ymr[9:12]
+    assert _values(device, 20, 0.5) == ymr[3:12]
+    imu = _values(device, 54, 0.5)
+    assert imu[:9] == ymr[3:12] and imu[9] == 25.0 and imu[10] == pytest.approx(101.325)
+    ypr_body = _values(device, 239, 0.5)
+    assert ypr_body[:3] == ymr[:3] and ypr_body[6:] == ymr[9:12]
+    assert ypr_body[3:6] == pytest.approx([0.0, 0.0, 0.0], abs=1e-3)  # a pure rotation
+    assert answer(device, xor("VNRRG,2"), 0.6) == [xor("VNRRG,2,1").strip()]
+    assert answer(device, xor("VNWRG,18,1,2,3"), 0.7) == [xor("VNERR,09").strip()]
+
+
+def test_true_body_acceleration_is_the_reading_less_gravity():
+    from scipy.spatial.transform import Rotation
+
+    from orientbridge.protocols.frames import to_device_frame
+    from orientbridge.protocols.vectornav.sim import sensor_register
+
+    (sample,) = SimulatedImu("vectornav", motion="tumble", seed=2).samples_at([0.7])
+    ned = to_device_frame(sample, "NED", "FRD")
+    w, x, y, z = ned.q
+    at_rest = Rotation.from_quat([x, y, z, w]).inv().apply([0.0, 0.0, -9.80665])
+    push = (1.5, -0.5, 0.25)  # m/s^2 of true acceleration, body axes
+    reading = tuple(a + p for a, p in zip(at_rest, push, strict=True))
+    pushed = dataclasses.replace(ned, accel=reading)
+    body = [float(v) for v in sensor_register(239, pushed)[3:6]]
+    assert body == pytest.approx(push, abs=1e-3)
