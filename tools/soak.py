@@ -399,7 +399,8 @@ def verdict(args, parts: dict[str, Part], rows: list[dict], final: dict) -> int:
             cycles, samples = final["cycles"], final["samples"]
             facts.append(
                 f"{cycles} cycles for {samples} IMU samples ({cycles / samples:.3f} per sample: "
-                "a loop slower than the IMU gets fewer samples, held back, not dropped)"
+                "a loop slower than the IMU folds the samples waiting into one cycle, aimed at the "
+                "newest)"
             )
     print(f"memory (RSS, MB) after the first {WARM_UP_S:g} s, and CPU")
     print("| program | RSS then | RSS at the end | RSS max | growth | CPU % (mean) |")
