@@ -54,8 +54,11 @@ class Case:
     stdout: str = "pipe"
     sig: int | None = None
     #: seconds after the start (handlers in first), "line" (after the first stdout line),
-    #: "err:TEXT" (once stderr says TEXT) or "file:PATH" (once PATH holds some records)
-    at: float | str | None = None
+    #: "err:TEXT" (once stderr says TEXT), "file:PATH" (once PATH holds some records), or a
+    #: threading.Event (once another part of the test sets it)
+    at: float | str | threading.Event | None = None
+    #: set when the first stdout line arrives (another part of the test may wait for it)
+    started: threading.Event | None = None
     err_has: tuple[str, ...] = ()
     out_has: tuple[str, ...] = ()
     #: seconds more after ``at`` (e.g. into a move once it has begun)
@@ -109,6 +112,8 @@ def run(case: Case) -> Result:
         for line in proc.stdout:
             out_lines.append(line)
             first_line.set()
+            if case.started is not None:
+                case.started.set()
             if case.stdout == "head":
                 proc.stdout.close()  # the reader leaves after one line, as `| head -1`
                 return
@@ -150,7 +155,9 @@ def run(case: Case) -> Result:
 
 def _wait_for_moment(case, proc, start, first_line, err_chunks, err_seen) -> None:
     deadline = start + case.timeout / 2
-    if isinstance(case.at, int | float):
+    if isinstance(case.at, threading.Event):
+        case.at.wait(timeout=case.timeout / 2)
+    elif isinstance(case.at, int | float):
         while not handlers_in(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.002)
         pause = start + case.at - time.monotonic()
@@ -206,16 +213,17 @@ def run_cases(cases: list[Case], workers: int = WORKERS) -> list[str]:
         return [problem for problem in pool.map(judged, cases) if problem]
 
 
-def run_matrix(background: list[Case], lanes: list[list[Case]]) -> list[str]:
+def run_matrix(
+    background: list[Case], lanes: list[list[Case]], scenarios: list[Callable[[], list[str]]] = ()
+) -> list[str]:
     """``background`` cases (at a lower priority, `WORKERS` at a time) while each lane of
-    ``lanes`` runs its cases in order (a lane shares one simulated device), all at once."""
+    ``lanes`` runs its cases in order (a lane shares one simulated device) and each scenario
+    (a function returning broken promises) runs in its own thread, all at once."""
     for case in background:
         case.background = True
     failures: list[str] = []
-    threads = [
-        threading.Thread(target=lambda cases=lane: failures.extend(run_cases(cases, 1)))
-        for lane in lanes
-    ]
+    jobs = [lambda cases=lane: run_cases(cases, 1) for lane in lanes] + list(scenarios)
+    threads = [threading.Thread(target=lambda job=job: failures.extend(job())) for job in jobs]
     for t in threads:
         t.start()
     failures += run_cases(background)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import re
 import signal
 import subprocess
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -499,109 +501,109 @@ def _gimbal_cases(servo_sims, tmp_path) -> tuple[list[list[Case]], list[Case]]:
     return per_lane, refusals
 
 
-def test_every_subcommand_under_its_faults(logs, servo_sims, tmp_path):
-    """The whole matrix at once: the gimbal lanes in order on their simulators, every other
-    case beside them at a lower priority (their timing does not matter; the loops' does)."""
+def test_every_subcommand_under_its_faults(logs, servo_sims, held_port, tmp_path):
+    """The whole matrix at once: the gimbal lanes in order on their simulators and the ports
+    in use, every other case beside them at a lower priority (their timing does not matter; the
+    control loops' does)."""
     lanes, refusals = _gimbal_cases(servo_sims, tmp_path)
     background = [*_io_cases(logs, tmp_path), *_other_cases(tmp_path), *refusals]
-    failures = run_matrix(background, lanes)
+    imu, our_pid = held_port
+    in_use = _ports_in_use(servo_sims("shared"), imu, our_pid, tmp_path)
+    failures = run_matrix(background, lanes, [in_use])
     assert not failures, f"{len(failures)} broken promises:\n" + "\n".join(failures)
 
 
-def test_a_port_in_use_is_refused_at_once_and_the_first_program_keeps_running(
-    servo_sims, held_port, tmp_path
-):
-    """IMU and servo ports are opened exclusively: the second program is refused with the
-    first one's PID, and the first goes on (a tilt axis must not drop under it)."""
-    imu, our_pid = held_port
-    sim = servo_sims("shared")
-    first = subprocess.Popen(
-        [
-            *PY,
-            "follow",
-            "--imu-port",
-            LIVE,
-            "--protocol",
-            "xsens",
-            "--servo-port",
-            str(sim.link),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        env=ENV,
-        cwd=ROOT,
-        text=True,
+def _ports_in_use(sim, imu: str, our_pid: int, tmp_path) -> Callable[[], list[str]]:
+    """The scenario of a port in use: a follow drives the servos on ``sim``; meanwhile goto,
+    scan and a second follow on its servo port, and stream, record, follow and view on the IMU
+    port ``imu`` (which this test process holds), are refused at once with the holder's PID.
+    The first follow goes on undisturbed (a tilt axis must not drop under it)."""
+    link = str(sim.link)
+    following, refused = threading.Event(), threading.Event()
+    first = Case(
+        "the first follow keeps running",
+        ["follow", "--imu-port", LIVE, "--protocol", "xsens", "--servo-port", link],
+        130,
+        sig=INT,
+        at=refused,
+        started=following,
+        out_has=("summary", "IMU stalls     0"),  # the refused programs did not disturb it
+        check=_torque(sim, [False, False]),
     )
-    try:
-        assert first.stdout.readline(), first.stderr.read()  # following: the port is held
-        link = str(sim.link)
-        cases = [
-            Case(
-                "goto on a servo port in use",
-                ["goto", "--servo-port", link, "--quat", "1,0,0,0"],
-                3,
-                err_has=("is in use by another program",),
-            ),
-            Case(
-                "servos scan on a port in use",
-                ["servos", "scan", "--port", link, "--ids", "1", "--baud", "1000000"],
-                3,
-                err_has=("is in use by another program",),
-            ),
-            Case(
-                "follow on a servo port in use",
-                [
-                    "follow",
-                    "--imu-port",
-                    SHORT,
-                    "--protocol",
-                    "xsens",
-                    "--servo-port",
-                    link,
-                    "--duration",
-                    "2",
-                ],
-                3,
-                err_has=("in use",),
-            ),
-            Case(
-                "stream on an IMU port in use",
-                ["stream", "--port", imu, "--protocol", "xsens"],
-                4,
-                err_has=(f"is in use by another program (PID {our_pid}",),
-            ),
-            Case(
-                "record on an IMU port in use",
-                ["record", "--port", imu, "-o", str(tmp_path / "u.oblog")],
-                4,
-                err_has=(f"(PID {our_pid}",),
-            ),
-            Case(
-                "follow on an IMU port in use",
-                ["follow", "--imu-port", imu, "--protocol", "xsens", "--servo-port", ABSENT],
-                4,
-                err_has=("in use",),
-            ),
-            Case(
-                "view on an IMU port in use",
-                ["view", "--port", imu, "--protocol", "xsens", "--http", "127.0.0.1:0"],
-                4,
-                err_has=("in use",),
-            ),
-        ]
-        failures = run_cases(cases, 2)  # few at once: the first program's loop keeps its CPU
+    cases = [
+        Case(
+            "goto on a servo port in use",
+            ["goto", "--servo-port", link, "--quat", "1,0,0,0"],
+            3,
+            err_has=("is in use by another program (PID",),
+        ),
+        Case(
+            "servos scan on a port in use",
+            ["servos", "scan", "--port", link, "--ids", "1", "--baud", "1000000"],
+            3,
+            err_has=("is in use by another program (PID",),
+        ),
+        Case(
+            "follow on a servo port in use",
+            [
+                "follow",
+                "--imu-port",
+                SHORT,
+                "--protocol",
+                "xsens",
+                "--servo-port",
+                link,
+                "--duration",
+                "2",
+            ],
+            3,
+            err_has=("is in use by another program (PID",),
+        ),
+        Case(
+            "stream on an IMU port in use",
+            ["stream", "--port", imu, "--protocol", "xsens"],
+            4,
+            err_has=(f"is in use by another program (PID {our_pid}",),
+        ),
+        Case(
+            "record on an IMU port in use",
+            ["record", "--port", imu, "-o", str(tmp_path / "u.oblog")],
+            4,
+            err_has=(f"(PID {our_pid}",),
+        ),
+        Case(
+            "follow on an IMU port in use",
+            ["follow", "--imu-port", imu, "--protocol", "xsens", "--servo-port", ABSENT],
+            4,
+            err_has=("in use",),
+        ),
+        Case(
+            "view on an IMU port in use",
+            ["view", "--port", imu, "--protocol", "xsens", "--http", "127.0.0.1:0"],
+            4,
+            err_has=("in use",),
+        ),
+    ]
+    for case in cases:
+        case.background = True  # the first follow's loop keeps its CPU
+
+    def scenario() -> list[str]:
+        failures: list[str] = []
+        runner = threading.Thread(target=lambda: failures.extend(run_cases([first], 1)))
+        runner.start()
+        if not following.wait(timeout=60):
+            refused.set()
+            runner.join()
+            return [*failures, "the first follow never started following"]
+        failures += run_cases(cases, 2)
+        refused.set()  # now stop the first one: it kept following all along
+        runner.join()
         holders = {int(m[2]) for c in cases[:3] for m in IN_USE.finditer(c.result.err)}
-        first.send_signal(signal.SIGINT)  # it kept following all along: now stop it
-        out, err = first.communicate(timeout=20)
-    finally:
-        if first.poll() is None:
-            first.kill()
-            first.wait()
-    assert not failures, "\n".join(failures)
-    assert holders == {first.pid}, f"the servo refusals named PIDs {holders}"
-    assert first.returncode == 130 and "Traceback" not in err, err
-    assert "IMU stalls     0" in out  # the refused programs did not disturb its loop
-    assert "summary" in out and sim.torques() == [False, False]
+        if first.result and holders != {first.result.pid}:
+            failures.append(f"the servo refusals named PIDs {holders}, not {first.result.pid}")
+        return failures
+
+    return scenario
 
 
 def test_a_full_disk_ends_the_recording_in_one_line_and_it_replays(full_disk, logs):
@@ -691,7 +693,7 @@ def test_follow_over_zenoh_starts_without_a_watchdog_trip_and_names_a_missing_pu
                     "--servo-port",
                     str(sim.link),
                     "--duration",
-                    "3",
+                    "2",
                 ],
                 0,
                 out_has=("summary",),
@@ -719,7 +721,7 @@ def test_follow_over_zenoh_starts_without_a_watchdog_trip_and_names_a_missing_pu
             ),
             Case(
                 "listen, no publisher",
-                ["listen", "zenoh:nobody/imu", "--zenoh-listen", lonely, "--duration", "1"],
+                ["listen", "zenoh:nobody/imu", "--zenoh-listen", lonely, "--duration", "0.5"],
                 1,
                 err_has=("is anything publishing on nobody/imu",),
             ),
