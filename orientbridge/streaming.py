@@ -77,9 +77,11 @@ class SampleReader:
     ``baudrate`` defaults to the protocol's ``default_baud``; ``record`` is a log path
     (``.oblog`` native, ``.bin`` raw rx bytes); ``driver_options`` go to the protocol's
     ``driver_class`` (polled devices); ``header_extra`` is stored in the recording's header
-    (the CLI keeps the ``--option`` entries there); other keyword options configure the parser.
-    ``sniffed`` (`orientbridge.protocols.detect.Sniffed`) hands over the port that detection
-    opened and the bytes it read, which are decoded and recorded first: none is lost.
+    (the CLI keeps the ``--option`` entries there); ``record_split`` ({"split_bytes": N,
+    "split_seconds": S}) splits the recording into ``run_000.oblog``, ...; other keyword options
+    configure the parser. ``sniffed`` (`orientbridge.protocols.detect.Sniffed`) hands over the
+    port that detection opened and the bytes it read, which are decoded and recorded first: none
+    is lost.
     """
 
     def __init__(
@@ -92,6 +94,8 @@ class SampleReader:
         driver_options: dict | None = None,
         header_extra: dict | None = None,
         sniffed=None,
+        setup=None,
+        record_split: dict | None = None,
         **parser_options,
     ):
         self.url = str(port)
@@ -102,6 +106,9 @@ class SampleReader:
         self.driver_class = getattr(cls, "driver_class", None)
         self.driver_options = dict(driver_options or {})
         self.driver = None
+        #: a `protocols.setups.SetupRequest` run on the port each time it opens (``--setup``)
+        self.setup_request = setup
+        self.setup_report = None
         self.port = None
         self.recorder: LogWriter | None = None
         self.bytes_read = 0
@@ -123,11 +130,13 @@ class SampleReader:
             if record is not None:
                 self.recorder = create_log(
                     record,
+                    **(record_split or {}),
                     protocol=protocol,
                     baud=self.baudrate,
                     port=self.url,
                     extra=dict(header_extra or {}),
                 )
+            self._run_setup()
             self._start_driver()
         except BaseException:
             self.close()  # nothing left open behind a failed start
@@ -138,6 +147,7 @@ class SampleReader:
         """Open the port (and start the driver); OSError/SerialException if it cannot be."""
         self._open_port()
         try:
+            self._run_setup()
             self._start_driver()
         except BaseException:  # a device that does not start leaves no port open behind it
             self.driver = None
@@ -150,6 +160,30 @@ class SampleReader:
         self.parser.reset()
         self.finished = False
         self.timed = hasattr(self.port, "read_chunk")
+
+    def _run_setup(self) -> None:
+        """Set the device up as ``setup`` asks (the conversation goes to the recording); a
+        polled family's set-up becomes its driver's options (explicit ones win)."""
+        if self.setup_request is None:
+            return
+        from orientbridge.protocols.setups import Link
+        from orientbridge.setup import run_setup, setup_class
+
+        family = setup_class(self.protocol)
+        options = family.driver_options(self.setup_request)
+        if options is not None:
+            self.driver_options = {**options, **self.driver_options}
+            return
+        link = Link(
+            self.port,
+            get_parser(self.protocol),
+            on_tx=lambda data: self._record(TX, data, None),
+            on_rx=lambda t_ns, data: self._record(RX, data, t_ns),
+            timeout=family.timeout,
+            retries=family.retries,
+        )
+        self.setup_report = run_setup(link, self.protocol, self.setup_request, confirm=False)
+        self.baudrate = link.baud or self.baudrate
 
     def _start_driver(self) -> None:
         if self.driver_class is not None:

@@ -304,10 +304,13 @@ def open_imu(
     option_texts=(),
     flag: str = "--port",
     sniffed=None,
+    setup=None,
+    split: dict | None = None,
 ):
     """A `SampleReader` of ``port``: the protocol (or ``auto``, detected on the open port with
-    no byte lost), its ``--option`` entries checked and split, the recording created; every
-    failure is a `CliError` with the contract's status. The header keeps the options typed.
+    no byte lost), its ``--option`` entries checked and split, the device set up as ``setup``
+    (``--setup``) asks, the recording created (in parts: ``split``); every failure is a
+    `CliError` with the contract's status. The header keeps the options typed.
     ``sniffed``: the port a detection already opened (see `detect_source`)."""
     from orientbridge.cli._options import recorded_options, split_options
     from orientbridge.protocols import get_protocol
@@ -319,6 +322,13 @@ def open_imu(
     if sniffed is None:
         protocol, baud, sniffed = detect_source(port, protocol, baud)
     try:
+        setup_errors: tuple[type[Exception], ...] = ()
+        if setup is not None:
+            from orientbridge.cli.setup import check_setup
+            from orientbridge.protocols.setups import SetupError
+
+            check_setup(protocol, setup)  # a detected protocol: checked once it is known
+            setup_errors = (SetupError,)
         cls = get_protocol(protocol)
         parser_options, driver_options = split_options(protocol, cls, option_texts)
         # a raw .bin keeps received bytes only; some devices' replies mean nothing without requests
@@ -338,8 +348,14 @@ def open_imu(
                 driver_options=driver_options,
                 header_extra=extra,
                 sniffed=sniffed,
+                setup=setup,
+                **({"record_split": split} if split else {}),
                 **parser_options,
             )
+        except setup_errors as exc:
+            from orientbridge.cli.setup import setup_status
+
+            raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
         except (OSError, ValueError) as exc:
             if record is not None and getattr(exc, "filename", None) == record:
                 raise cannot_record(record, exc) from None
@@ -353,28 +369,32 @@ def open_imu(
 SNIFF_BYTES = 1 << 16
 
 
-def open_source_log(path: str):
-    """A reader of log ``path``, or a `CliError` (IMU_SOURCE) that names what is wrong with the
-    file first: missing, empty, not gzip, cut inside its header."""
-    from orientbridge.logs import open_log
+def open_source_log(path: str | list[str]):
+    """A reader of log ``path`` (several paths: read as one log, `orientbridge.logs.open_logs`),
+    or a `CliError` (IMU_SOURCE) that names what is wrong with a file first: missing, empty,
+    not gzip, cut inside its header."""
+    from orientbridge.logs import open_logs
     from orientbridge.logs.diagnosis import diagnose
 
-    problem = diagnose(path)
-    if problem is not None and problem.fatal:
-        raise CliError(problem.text, status=IMU_SOURCE)
+    paths = [path] if isinstance(path, str) else list(path)
+    for one in paths:
+        problem = diagnose(one)
+        if problem is not None and problem.fatal:
+            raise CliError(problem.text, status=IMU_SOURCE)
     try:
-        log = open_log(path)
-    except FileNotFoundError:
+        log = open_logs(paths)
+    except FileNotFoundError as exc:
         raise CliError(
-            f"no such log file: {path}; give a recorded .oblog, .tlog or raw capture",
+            f"no such log file: {exc.filename or paths[0]}; give a recorded .oblog, .tlog or "
+            "raw capture",
             status=IMU_SOURCE,
         ) from None
     except (OSError, ValueError) as exc:
         raise CliError(
-            f"cannot read {path}: {exc}; give a log (.oblog, .tlog) or a raw capture file",
+            f"cannot read {paths[0]}: {exc}; give a log (.oblog, .tlog) or a raw capture file",
             status=IMU_SOURCE,
         ) from None
-    problem = diagnose(path, log)
+    problem = diagnose(paths[0], log) if len(paths) == 1 else None
     if problem is not None and problem.fatal:
         log.close()
         raise CliError(problem.text, status=IMU_SOURCE)
@@ -420,7 +440,13 @@ def log_protocol(log, path: str, protocol: str | None) -> str:
 
 def add_log_arguments(p) -> None:
     """FILE and --protocol, for the commands that decode a log (replay, export, plot)."""
-    p.add_argument("file", metavar="FILE", help="log or raw capture")
+    p.add_argument(
+        "file",
+        metavar="FILE",
+        nargs="+",
+        help="log or raw capture; several are read as one log in the order given, with time "
+        "continuous (the parts of a split recording: run_*.oblog)",
+    )
     p.add_argument(
         "--protocol",
         help="IMU protocol: a name listed below, or auto to detect it (default: the one the "

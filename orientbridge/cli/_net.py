@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from orientbridge.cli._contract import FAILURE, IMU_SOURCE
 from orientbridge.cli.common import CliError
 
 _FRAME_EXAMPLE = "e.g. --frame-id imu_link --parent-frame world"
@@ -216,11 +217,11 @@ def open_publishers(args, protocol: str, *, imu: bool = True, joints: bool = Fal
     except (MissingExtra, ValueError) as exc:
         for p in opened:
             p.close()
-        raise CliError(str(exc), status=1) from None
+        raise CliError(str(exc), status=FAILURE) from None
     except Exception as exc:  # the DDS library refused (no interface, a bad CYCLONEDDS_URI)
         for p in opened:
             p.close()
-        raise CliError(f"cannot publish: {exc}", status=1) from None
+        raise CliError(f"cannot publish: {exc}", status=FAILURE) from None
     for p in opened:
         for note in getattr(getattr(p, "discovery", None), "notes", ()):
             say(f"note: {note}")
@@ -267,9 +268,9 @@ def open_source(spec: str, args):
     settings = _settings(args, imu=True, joints=False)
     try:
         return open_(spec, settings)
-    except MissingExtra as exc:
-        raise CliError(str(exc), status=1) from None
-    except ValueError as exc:
-        raise CliError(str(exc), status=1) from None
+    except MissingExtra as exc:  # the program lacks a part, as plot without matplotlib
+        raise CliError(str(exc), status=FAILURE) from None
+    except ValueError as exc:  # the session or reader would not open: the IMU source failed
+        raise CliError(str(exc), status=IMU_SOURCE) from None
     except Exception as exc:  # the DDS library refused
-        raise CliError(f"cannot open {spec}: {exc}", status=1) from None
+        raise CliError(f"cannot open {spec}: {exc}", status=IMU_SOURCE) from None

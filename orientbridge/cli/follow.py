@@ -6,6 +6,7 @@ from __future__ import annotations
 from orientbridge.cli import _gimbal, _net
 from orientbridge.cli._io import add_protocol_epilog, check_protocol, open_imu
 from orientbridge.cli.common import CliError
+from orientbridge.cli.setup import add_setup_argument, check_setup, say_setup, setup_request
 
 
 def register(subparsers) -> None:
@@ -63,6 +64,7 @@ def register(subparsers) -> None:
         "--look-at", metavar="X,Y,Z", help="stabilize: world direction (ENU) to hold"
     )
     p.add_argument("--degrees", action="store_true", help="--euler angles are in degrees")
+    add_setup_argument(p)
     _net.add_publish_arguments(p, joints=True)
     p.set_defaults(func=run)
 
@@ -85,10 +87,14 @@ def run(args) -> int:
             "--protocol is required for a serial IMU; type --protocol NAME, or --protocol auto "
             "to detect it (`orientbridge follow -h` lists the names)"
         )
+    setup = setup_request(args.setup)
+    if setup is not None and remote:
+        raise CliError("--setup sets up a serial IMU; a network source has nothing to set up")
     if remote:
         _net.check_source(args.imu_port)
     else:
         check_protocol(args.protocol)
+        check_setup(args.protocol, setup)
     _net.check_publish(args, source=args.imu_port if remote else None)
     config = _gimbal.load_gimbal_config(args.config, args.servo_port)
     if mode is not None:
@@ -99,7 +105,10 @@ def run(args) -> int:
     if remote:
         reader = _net.open_source(args.imu_port, args)
     else:
-        reader = open_imu(args.imu_port, args.protocol, args.imu_baud, flag="--imu-port")
+        reader = open_imu(
+            args.imu_port, args.protocol, args.imu_baud, flag="--imu-port", setup=setup
+        )
+        say_setup(reader)
     reader.__enter__()
     try:
         publishers = _net.open_publishers(args, reader.protocol or "imu", joints=True)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from orientbridge.cli._contract import FAILURE
 from orientbridge.cli._io import add_log_arguments, check_euler, check_protocol, say
+from orientbridge.cli._log_input import add_window_arguments, take_files, window
 from orientbridge.cli.common import CliError
-from orientbridge.cli.export import resolve_protocol
+from orientbridge.cli.export import log_start_wall_ns, many_logs, resolve_protocol
 
 IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -32,8 +32,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--euler", default="ZYX", metavar="SEQ", help="Euler sequence (default ZYX: yaw pitch roll)"
     )
-    p.add_argument("--from", dest="start", type=float, metavar="S", help="start at S seconds")
-    p.add_argument("--to", dest="stop", type=float, metavar="S", help="end at S seconds")
+    add_window_arguments(p)
     p.add_argument(
         "--lock-band",
         type=float,
@@ -55,38 +54,37 @@ def run(args) -> int:
         raise CliError(f"cannot plot to {args.output!r}; name it OUT.png (or .svg, .pdf)")
     if not out.parent.is_dir():
         raise CliError(f"cannot write {args.output!r}: folder {str(out.parent)!r} does not exist")
-    for flag, value in (("--from", args.start), ("--to", args.stop)):
-        if value is not None and math.isnan(value):
-            raise CliError(f"{flag} must be a number of seconds, got nan; e.g. {flag} 1.5")
-    if args.start is not None and args.stop is not None and args.stop <= args.start:
-        raise CliError(f"--to {args.stop:g} is not after --from {args.start:g}; swap them")
     if not 0 <= args.lock_band <= 90:  # the margin from gimbal lock is 0..90 degrees
         raise CliError(
             f"--lock-band must be 0..90 degrees from gimbal lock, got {args.lock_band:g}; "
             "e.g. --lock-band 5"
         )
-    protocol = resolve_protocol(args.file, protocol)
+    files = take_files(args)
+    protocol = resolve_protocol(files, protocol)
+    start_ns, stop_ns = window(args, log_start_wall_ns(args.file))
     try:
         drawn = plot_file(
             args.file,
             out,
             protocol,
             euler_seq=seq,
-            start=args.start,
-            stop=args.stop,
+            start=None if start_ns is None else start_ns / 1e9,
+            stop=None if stop_ns is None else stop_ns / 1e9,
             lock_band_deg=args.lock_band,
+            log=many_logs(files, protocol, "jsonl", start_ns, stop_ns, None),
+            title=None if len(files) == 1 else args.label,
         )
     except MissingExtra as exc:
         raise CliError(str(exc), status=1) from None
     except (OSError, ValueError) as exc:
-        raise CliError(f"cannot plot {args.file}: {exc}", status=1) from None
+        raise CliError(f"cannot plot {args.label}: {exc}", status=FAILURE) from None
     say(
         f"wrote {out}: {drawn['samples']} samples, {len(drawn['dropouts'])} dropouts, "
         f"{len(drawn['lock_spans'])} gimbal-lock spans, {len(drawn['errors'])} error events"
     )
     if drawn["samples"] == 0 and (args.start is not None or args.stop is not None):
-        say(f"{args.file}: no samples in the chosen range; the picture is empty")
+        say(f"{args.label}: no samples in the chosen range; the picture is empty")
     elif drawn["samples"] == 0:
-        say(f"no sample decoded from {args.file}: the picture is empty")
+        say(f"no sample decoded from {args.label}: the picture is empty")
         return FAILURE
     return 0

@@ -24,6 +24,7 @@ from orientbridge.cli._io import (
 )
 from orientbridge.cli._options import add_option_argument, help_requested, print_options_help
 from orientbridge.cli.common import CliError
+from orientbridge.cli.setup import add_setup_argument, check_setup, say_setup, setup_request
 from orientbridge.protocols.drivers import DeviceNotResponding
 from orientbridge.streaming import FULL_ERRNOS, PortGone, RecordingFull
 
@@ -45,6 +46,7 @@ def register(subparsers) -> None:
     )
     add_port_arguments(p, protocol_required=False)
     add_option_argument(p)
+    add_setup_argument(p)
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="log file to write")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.add_argument(
@@ -52,6 +54,19 @@ def register(subparsers) -> None:
         type=number_argument(float, "--duration", "10"),
         metavar="S",
         help="stop after S seconds",
+    )
+    p.add_argument(
+        "--split-size",
+        metavar="SIZE",
+        help="split the recording into FILE_000.oblog, FILE_001.oblog, ... of at most SIZE each "
+        "(e.g. 100M; K, M, G are powers of 1024), cut between records",
+    )
+    p.add_argument(
+        "--split-duration",
+        metavar="S",
+        help="split the recording into files of at most S seconds each (e.g. 3600); "
+        "existing parts FILE_NNN.oblog are never overwritten unless --force (which replaces "
+        "all of them)",
     )
     p.set_defaults(func=run)
 
@@ -62,15 +77,33 @@ def run(args) -> int:
         return print_options_help(protocol)
     check_baud(args.baud)
     check_positive(args.duration, "--duration", "10")
-    path = check_record_path(args.output, args.force)
+    args.split = check_split(args, args.output)
+    # a split recording writes FILE_000.oblog, ...: its parts are checked, not FILE itself
+    path = check_record_path(args.output, args.force or args.split is not None)
     if args.option and protocol is None:
         raise CliError("--option needs a protocol: type --protocol NAME (or auto) as well")
+    args.setup = setup_request(args.setup)
+    if args.setup is not None and protocol is None:
+        protocol = protocol_of_port(args.port)
+        if protocol is None:
+            raise CliError(
+                "--setup needs the device's protocol: type --protocol NAME (or auto) as well"
+            )
+    check_setup(protocol, args.setup)
     deadline = None if args.duration is None else time.monotonic() + args.duration
     if protocol is None:
         protocol = protocol_of_port(args.port)
     if protocol is not None:  # named, known from the port, or auto (a refusal ends here)
-        reader = open_imu(args.port, protocol, args.baud, record=path, option_texts=args.option)
-        return _record_decoded(reader, path, deadline)
+        reader = open_imu(
+            args.port,
+            protocol,
+            args.baud,
+            record=path,
+            option_texts=args.option,
+            setup=args.setup,
+            split=args.split,
+        )
+        return _record_decoded(reader, path, deadline, args)
     return _detect_or_raw(args, path, deadline)
 
 
@@ -114,12 +147,15 @@ def _detect_or_raw(args, path: str, deadline: float | None) -> int:
             f"no protocol recognised ({exc}); recording raw bytes at {baud} baud: replay "
             "will need --protocol NAME"
         )
-        return _record_raw(args.port, baud, path, deadline, getattr(exc, "sniffed", {}).get(baud))
+        sniffed = getattr(exc, "sniffed", {}).get(baud)
+        return _record_raw(args.port, baud, path, deadline, sniffed, args)
     except (OSError, ValueError) as exc:
         raise imu_port_error(args.port, exc) from None
     say(found.reason)
-    reader = open_imu(args.port, found.protocol, found.baudrate, record=path, sniffed=sniffed)
-    return _record_decoded(reader, path, deadline)
+    reader = open_imu(
+        args.port, found.protocol, found.baudrate, record=path, sniffed=sniffed, split=args.split
+    )
+    return _record_decoded(reader, path, deadline, args)
 
 
 def _status(text: str) -> None:
@@ -128,7 +164,9 @@ def _status(text: str) -> None:
         sys.stderr.flush()
 
 
-def _record_decoded(reader, path: str, deadline: float | None) -> int:
+def _record_decoded(reader, path: str, deadline: float | None, args) -> int:
+    say_setup(reader)
+    replace_parts(args, reader.recorder)
     status = _contract.OK
     next_status = 0.0
     protocol = reader.protocol
@@ -160,7 +198,7 @@ def _record_decoded(reader, path: str, deadline: float | None) -> int:
             reader.close()
             _status("")
             say(counters_line(protocol, reader.stats))
-            say(f"recorded {reader.bytes_read} bytes to {path}")
+            say(f"recorded {reader.bytes_read} bytes to {_written(reader.recorder, path)}")
     if status == _contract.OK and reader.bytes_read and reader.stats.samples == 0:
         hints = no_frame_hints(
             protocol, reader.stats, reader.parser, "recorded", "wrong --protocol or --baud?"
@@ -171,7 +209,7 @@ def _record_decoded(reader, path: str, deadline: float | None) -> int:
     return status
 
 
-def _record_raw(port_url: str, baud: int, path: str, deadline: float | None, sniffed) -> int:
+def _record_raw(port_url: str, baud: int, path: str, deadline: float | None, sniffed, args) -> int:
     from orientbridge.logs import RX, create_log
     from orientbridge.ports import open_port
 
@@ -188,10 +226,11 @@ def _record_raw(port_url: str, baud: int, path: str, deadline: float | None, sni
     status = _contract.OK
     next_status = 0.0
     try:
-        log = create_log(path, baud=baud, port=port_url)
+        log = create_log(path, **(args.split or {}), baud=baud, port=port_url)
     except OSError as exc:
         port.close()
         raise cannot_record(path, exc) from None
+    replace_parts(args, log)
 
     def keep(data: bytes, t_ns: int | None) -> None:
         nonlocal total, records, last_t
@@ -236,5 +275,73 @@ def _record_raw(port_url: str, baud: int, path: str, deadline: float | None, sni
             with contextlib.suppress(OSError):
                 log.close()
             _status("")
-    say(f"recorded {total} bytes to {path}")
+    say(f"recorded {total} bytes to {_written(log, path)}")
     return status
+
+
+def check_split(args, path: str) -> dict | None:
+    """``--split-size`` / ``--split-duration`` as `create_log` takes them, or None; refuses bad
+    values with what to type, and a split recording over the parts of an earlier one."""
+    from orientbridge.logs.split import existing_parts, parse_size
+
+    split = {}
+    if args.split_size is not None:
+        try:
+            split["split_bytes"] = parse_size(args.split_size)
+        except ValueError:
+            raise CliError(
+                f"bad --split-size {args.split_size!r}: type a size above 0 with an optional "
+                "K, M or G (powers of 1024), e.g. --split-size 100M"
+            ) from None
+    if args.split_duration is not None:
+        try:
+            seconds = float(args.split_duration)
+        except ValueError:
+            seconds = float("nan")
+        if not 0 < seconds < float("inf"):
+            raise CliError(
+                f"bad --split-duration {args.split_duration!r}: type a number of seconds above "
+                "0, e.g. --split-duration 3600"
+            )
+        split["split_seconds"] = seconds
+    args.replaced_parts = []
+    if not split:
+        return None
+    taken = existing_parts(path)
+    if taken and not args.force:
+        more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
+        raise CliError(
+            f"{taken[0]}{more} exist already (parts of an earlier split recording); they are "
+            "left untouched: name another -o FILE, or add --force to replace them"
+        )
+    args.replaced_parts = taken
+    return split
+
+
+def replace_parts(args, log) -> None:
+    """``--force`` over an earlier split recording: once the new one has started (its port is
+    open, its ``log`` created), the earlier parts go, all of them but those the new one has
+    already written (a set-up conversation), so that no part of the old recording is left to
+    be read as part of the new one (``run_*.oblog``)."""
+    import os
+
+    written = set(getattr(log, "paths", ()))
+    taken, args.replaced_parts = [p for p in args.replaced_parts if p not in written], []
+    for part in taken:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(part)
+    if taken:
+        more = f" .. {taken[-1]}" if len(taken) > 1 else ""
+        say(f"--force: removed {len(taken)} parts of an earlier recording ({taken[0]}{more})")
+
+
+def _written(log, path: str) -> str:
+    """Where a recording went: its file, or the files of a split recording."""
+    parts = getattr(log, "paths", None)
+    if parts is None:
+        return path
+    if not parts:
+        return f"no file ({path} split: nothing was recorded, so no part was written)"
+    if len(parts) == 1:
+        return parts[0]
+    return f"{parts[0]} .. {parts[-1]} ({len(parts)} files)"

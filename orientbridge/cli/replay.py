@@ -23,6 +23,7 @@ from orientbridge.cli._io import (
     parse_speed,
     say,
 )
+from orientbridge.cli._log_input import add_window_arguments, take_files, window
 from orientbridge.cli._options import (
     add_option_argument,
     help_requested,
@@ -57,6 +58,7 @@ def register(subparsers) -> None:
     )
     add_output_arguments(p)
     add_option_argument(p)
+    add_window_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -92,7 +94,8 @@ def run(args) -> int:
     fmt = args.format or ("table" if sys.stdout.isatty() else "jsonl")
     args.format = fmt
     speed = parse_speed(args.speed or ("1" if fmt == "table" else "max"))
-    log = open_source_log(args.file)
+    files = take_files(args)
+    log = open_source_log(files)
     try:
         protocol = log_protocol(log, args.file, protocol)
         cls = get_protocol(protocol)
@@ -102,8 +105,13 @@ def run(args) -> int:
         log.close()
         raise
     parser = get_parser(protocol, **options)
+    try:
+        start_ns, stop_ns = window(args, log.header.start_wall_ns)
+    except CliError:
+        log.close()
+        raise
     progress = Progress(log.size, log.size >= PROGRESS_MIN_BYTES)
-    title = f"orientbridge replay  {protocol}  {args.file}"
+    title = f"orientbridge replay  {protocol}  {args.label}"
     flush_every = 4096 if math.isinf(speed) else 1
     status = _contract.OK
     stats = parser.stats  # the chunk decoder's own, once it runs
@@ -112,11 +120,12 @@ def run(args) -> int:
     try:
         if chunked:  # at once, in bounded chunks, written from arrays
             chunks = LogChunks(args.file, protocol, options=options, reader=log,
+                               start_ns=start_ns, stop_ns=stop_ns,
                                progress=lambda done, _total: progress.update(done))  # fmt: skip
             stats, parser = chunks.stats, chunks.parser  # the counters and advice come from it
             _write_chunks(chunks, fmt, args.euler)
         else:
-            _replay_stream(log, parser, out, speed, progress, baud)
+            _replay_stream(log, parser, out, speed, progress, baud, (start_ns, stop_ns))
     except _contract.INTERRUPTS as exc:
         say("interrupted")
         status = _contract.interrupted_status(exc)
@@ -130,13 +139,14 @@ def run(args) -> int:
     if caught and status == _contract.OK:
         status = _contract.status_of(caught[0])
     for damage in log.damage[:5]:
-        say(f"{args.file}: damaged: {damage}")
+        say(f"{args.label}: damaged: {damage}")
     if len(log.damage) > 5:
-        say(f"{args.file}: {len(log.damage) - 5} more damaged stretches")
+        say(f"{args.label}: {len(log.damage) - 5} more damaged stretches")
     say(counters_line(protocol, stats))
     if status == _contract.OK and stats.samples == 0:
-        say(f"no sample decoded from {args.file}")
-        if stats.frames == 0 and stats.bytes > 0:
+        say(f"no sample decoded from {args.label}")
+        if stats.bytes > 0 and (stats.frames == 0 or parser.advice()):
+            # no frame at all, or frames without a sample that the parser can explain
             for line in no_frame_hints(protocol, stats, parser, "read", "wrong --protocol?"):
                 say(line)
         status = _contract.FAILURE
@@ -157,8 +167,9 @@ def _recorded_parser_options(log, protocol: str) -> list[str]:
     return entries
 
 
-def _replay_stream(log, parser, out, speed: float, progress: Progress, baud=None) -> None:
-    """Feed records to the streaming parser, paced by their times (or the baud rate) / speed."""
+def _replay_stream(log, parser, out, speed, progress, baud=None, window=(None, None)) -> None:
+    """Feed records to the streaming parser, paced by their times (or the baud rate) / speed;
+    only the records of the (start_ns, stop_ns) ``window`` of a timed log."""
     timed = log.timed
     if not isinstance(baud, int):  # None or "auto"
         baud = log.header.baud or type(parser).default_baud
@@ -168,7 +179,14 @@ def _replay_stream(log, parser, out, speed: float, progress: Progress, baud=None
     feed_tx = getattr(parser, "feed_tx", None)
     paced_raw = math.isfinite(speed) and not timed
     piece = max(16, baud // 1000)  # ~10 ms of wire time: a raw capture plays smoothly
+    start_ns, stop_ns = window
+    if timed and start_ns and hasattr(log, "seek_time"):
+        log.seek_time(start_ns)
     for record in log:
+        if timed and start_ns is not None and record.t_ns < start_ns:
+            continue
+        if timed and stop_ns is not None and record.t_ns > stop_ns:
+            break
         if record.direction == TX:
             if feed_tx is not None:
                 feed_tx(record.data)

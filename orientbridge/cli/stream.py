@@ -24,6 +24,7 @@ from orientbridge.cli._io import (
 )
 from orientbridge.cli._options import add_option_argument, help_requested, print_options_help
 from orientbridge.cli.common import CliError
+from orientbridge.cli.setup import add_setup_argument, say_setup, setup_request
 from orientbridge.protocols.drivers import DeviceNotResponding
 from orientbridge.streaming import PortGone, RecordingFull, SampleReader
 
@@ -42,6 +43,7 @@ def register(subparsers) -> None:
     add_port_arguments(p)
     add_output_arguments(p)
     add_option_argument(p)
+    add_setup_argument(p)
     p.add_argument("--record", metavar="FILE", help="also record every byte (.oblog; .bin = raw)")
     p.add_argument("--force", action="store_true", help="let --record overwrite an existing FILE")
     p.add_argument(
@@ -77,7 +79,9 @@ def run(args) -> int:
     _net.check_publish(args)
     if args.option and protocol is None:
         raise CliError("--option needs a protocol: type --protocol NAME (or auto) as well")
-    reader = _open_waiting(args, protocol, record)
+    setup = setup_request(args.setup)
+    reader = _open_waiting(args, protocol, record, setup)
+    say_setup(reader)
     protocol = reader.protocol
     status = _contract.OK
     out = None
@@ -121,7 +125,7 @@ def _no_sample_lines(reader: SampleReader) -> list[str]:
     return ["no sample decoded", *hints] if reader.stats.frames == 0 else ["no sample decoded"]
 
 
-def _open_waiting(args, protocol: str | None, record: str | None) -> SampleReader:
+def _open_waiting(args, protocol: str | None, record: str | None, setup) -> SampleReader:
     """`open_imu`; with --reconnect a port absent at start is waited for, like one that
     vanished (Ctrl-C stops waiting)."""
     from orientbridge.streaming import backoff_delays
@@ -130,7 +134,14 @@ def _open_waiting(args, protocol: str | None, record: str | None) -> SampleReade
     told = False
     while True:
         try:
-            return open_imu(args.port, protocol, args.baud, record=record, option_texts=args.option)
+            return open_imu(
+                args.port,
+                protocol,
+                args.baud,
+                record=record,
+                option_texts=args.option,
+                setup=setup,
+            )
         except CliError as exc:
             if not args.reconnect or exc.status != _contract.IMU_SOURCE or "in use" in str(exc):
                 raise
@@ -177,7 +188,12 @@ def pump(reader: SampleReader, out, args) -> int:
             n += 1
             if args.count is not None and n >= args.count:
                 return _contract.OK
-        if not hinted and reader.stats.frames == 0 and reader.bytes_read >= _NO_FRAMES_HINT_BYTES:
+        if (
+            not hinted
+            and reader.stats.samples == 0
+            and reader.bytes_read >= _NO_FRAMES_HINT_BYTES
+            and (reader.stats.frames == 0 or reader.parser.advice())
+        ):  # no frame at all, or frames without a sample that the parser can explain
             hinted = True
             for line in no_frame_hints(
                 reader.protocol,

@@ -61,6 +61,9 @@ def register(subparsers) -> None:
     from orientbridge.cli import _net
 
     _net.add_publish_arguments(p, joints=True)
+    from orientbridge.cli.setup import add_setup_argument
+
+    add_setup_argument(p)
     p.set_defaults(func=run)
 
 
@@ -108,6 +111,12 @@ def run(args) -> int:
         raise CliError(
             f"--baud must be a positive rate in bits/s, got {args.baud}; e.g. --baud 115200"
         )
+    from orientbridge.cli.setup import check_setup, setup_request
+
+    args.setup = setup_request(args.setup)
+    if args.setup is not None and remote:
+        raise CliError("--setup sets up a serial IMU; a network source has nothing to set up")
+    check_setup(args.protocol, args.setup)
     _net.check_publish(args, source=args.port if remote else None)
     host, port = parse_http(args.http)
     seq = check_euler(args.euler)
@@ -178,7 +187,10 @@ def _open(args, config, address, seq):
     if _net.is_source(args.port):
         reader = _net.open_source(args.port, args)
     else:
-        reader = open_imu(args.port, args.protocol, args.baud)
+        reader = open_imu(args.port, args.protocol, args.baud, setup=args.setup)
+        from orientbridge.cli.setup import say_setup
+
+        say_setup(reader)
     protocol = reader.protocol or args.protocol or "imu"
     try:
         publishers = _net.open_publishers(args, protocol, joints=config is not None)

@@ -5,6 +5,7 @@ Angles in radians of each servo's own shaft; raw values in the servo's counts.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
@@ -54,7 +55,8 @@ class BusStats:
     LEN its request does not imply), ``unexpected_id`` (an ID not asked); ``held_replies``:
     group-read replies that came before their turn (kept for it). ``padded_reads``: reads made a
     few bytes longer so that a late reply could not answer them; ``late_waits``: requests held
-    back until such a late reply came or could no longer come; ``drains`` / ``drained_bytes``:
+    back until such a late reply came or could no longer come (``waits_cut_short``: sent
+    anyway after a quarter of an armed bus watchdog's timeout); ``drains`` / ``drained_bytes``:
     waits for the line to fall quiet after a failed request, and what they dropped.
 
     ``retries``: repeated attempts; ``failures``: operations that gave up after the retries;
@@ -80,6 +82,7 @@ class BusStats:
     held_replies: int = 0
     padded_reads: int = 0
     late_waits: int = 0
+    waits_cut_short: int = 0
     drains: int = 0
     drained_bytes: int = 0
     retries: int = 0
@@ -140,6 +143,11 @@ class ServoState:
     alert: bool = False
     min_angle_limit: float | None = None
     max_angle_limit: float | None = None
+
+    @functools.cached_property
+    def table_end(self) -> int:
+        """The end of the model's control table (its last item's last byte + 1)."""
+        return max(it.address + it.size for it in self.model.items.values())
 
     @property
     def min_angle(self) -> float:

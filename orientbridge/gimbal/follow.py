@@ -20,16 +20,19 @@ is given the simulation's ``reference``, else the tracker's estimate.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
+from orientbridge.dynamixel.errors import CommunicationError, DynamixelError, ServoStatusError
+from orientbridge.dynamixel.packets import StatusError as P2ErrorNumber
 from orientbridge.gimbal.config import GimbalConfig
 from orientbridge.gimbal.controller import GimbalController, Goal
 from orientbridge.gimbal.kinematics import forward_components, joints_error, roll_components
 from orientbridge.gimbal.predict import SampleClock, TargetTracker
+from orientbridge.gimbal.report import FollowReport
 from orientbridge.gimbal.rig import GimbalRig
 from orientbridge.gimbal.stabilize import FollowMode, TargetMode
 from orientbridge.protocols.frames import to_ros_enu_flu
@@ -37,12 +40,16 @@ from orientbridge.protocols.frames import to_ros_enu_flu
 __all__ = ["CycleStatus", "FollowError", "FollowLoop", "FollowReport"]
 
 
-#: How many events a `FollowReport` keeps (a long run keeps the latest).
-MAX_EVENTS = 1000
 #: --recover reboots one servo at most this often within RECOVERY_WINDOW_S; a fault that comes
 #: back sooner (a jammed axis, a supply that sags) ends follow instead of rebooting for ever
 MAX_RECOVERIES = 3
 RECOVERY_WINDOW_S = 60.0
+#: after a missed read, hardware error status is read at once, but not more often than this
+#: (on a noisy bus a read misses now and then without any fault)
+MISSED_READ_CHECK_S = 0.05
+#: attempts after the first for each transaction of the set-up and the release (the loop's own:
+#: the bus's)
+SETUP_RETRIES = 5
 
 
 class FollowError(RuntimeError):
@@ -74,100 +81,6 @@ class CycleStatus:
     lower_bound: float | None = None
 
 
-@dataclass
-class FollowReport:
-    """Totals of one follow run. ``errors`` are tracking errors in radians, one per cycle
-    (the world pointing error in stabilize mode), ``lower_bounds`` the cycle's lower bound
-    (`CycleStatus.lower_bound`). ``acquired_at``: seconds from the start to the first cycle
-    within ``control.tolerance`` of the target (None: never); the error percentiles count the
-    cycles from then on (a stabilize run starts with a move from rest to the target: that
-    move is acquiring the target, not tracking it)."""
-
-    samples: int = 0
-    cycles: int = 0
-    duration: float = 0.0
-    errors: list[float] = field(default_factory=list)
-    lower_bounds: list[float] = field(default_factory=list)
-    #: stabilize mode on three axes: the whole world orientation's error, per cycle (radians)
-    orientation_errors: list[float] = field(default_factory=list)
-    error_name: str = "tracking error"
-    acquired_at: float | None = None
-    #: how many of ``errors`` (and ``orientation_errors``) came before ``acquired_at``
-    acquiring_cycles: int = 0
-    lock_events: int = 0
-    clamp_events: int = 0
-    clamped_cycles: int = 0
-    flips: int = 0
-    refused: int = 0
-    stalls: int = 0
-    read_misses: int = 0
-    hardware_errors: int = 0
-    recoveries: int = 0
-    #: bus watchdog trips found and re-armed (the host paused longer than the watchdog)
-    watchdog_trips: int = 0
-    #: the latest events (lock, flip, clamp, stall, faults), oldest first
-    events: deque[str] = field(default_factory=lambda: deque(maxlen=MAX_EVENTS))
-
-    def tracked(self, errors=None) -> list[float]:
-        """``errors`` (default: the report's) from the target's acquisition on; all of them
-        when it was never acquired."""
-        errors = self.errors if errors is None else errors
-        return errors if self.acquired_at is None else errors[self.acquiring_cycles :]
-
-    def error_percentiles(self, ps=(50, 95, 99), data=None) -> dict[int, float]:
-        """Error percentiles in degrees (nearest-rank) of the tracked errors (or ``data``);
-        empty when nothing was measured."""
-        data = sorted(self.tracked() if data is None else data)
-        if not data:
-            return {}
-        out = {}
-        for p in ps:
-            rank = max(1, math.ceil(p / 100 * len(data)))
-            out[p] = math.degrees(data[rank - 1])
-        return out
-
-    def summary_lines(self) -> list[str]:
-        rate = self.cycles / self.duration if self.duration > 0 else 0.0
-        srate = self.samples / self.duration if self.duration > 0 else 0.0
-        pct = self.error_percentiles()
-        err = "  ".join(f"p{p} {v:.2f}" for p, v in pct.items()) + " deg" if pct else "not measured"
-        bound = self.error_percentiles((50, 95), self.lower_bounds)
-        lines = [
-            f"samples        {self.samples} ({srate:.1f}/s)",
-            f"cycles         {self.cycles} in {self.duration:.2f} s ({rate:.1f} Hz)",
-            f"{self.error_name:<14} {err}",
-        ]
-        if self.acquired_at is None and self.errors:
-            lines.append("  (never within the tolerance of the target: every cycle counted)")
-        elif self.acquired_at:
-            lines.append(
-                f"  (counted once on target: within the tolerance after {self.acquired_at:.2f} s, "
-                f"{self.acquiring_cycles} cycles)"
-            )
-        if self.orientation_errors:
-            pct = self.error_percentiles((50, 95, 99), self.tracked(self.orientation_errors))
-            lines.append(
-                "  orientation  " + "  ".join(f"p{p} {v:.2f}" for p, v in pct.items()) + " deg"
-            )
-        if bound:
-            lines.append(
-                "lower bound    "
-                + "  ".join(f"p{p} {v:.2f}" for p, v in bound.items())
-                + " deg (the target's turn in one sample interval + the bus round trip)"
-            )
-        lines += [
-            f"lock events    {self.lock_events}",
-            f"flips          {self.flips} (over the top <-> direct)",
-            f"limit clamps   {self.clamp_events} events, {self.clamped_cycles} cycles",
-            f"refused        {self.refused} targets (zero/NaN/inf)",
-            f"IMU stalls     {self.stalls}",
-            f"bus            {self.read_misses} missed reads, "
-            f"{self.hardware_errors} hardware errors, {self.recoveries} recoveries, "
-            f"{self.watchdog_trips} watchdog trips re-armed",
-        ]
-        return lines
-
-
 def stall_text(reader, timeout: float, samples: int) -> str | None:
     """The event for a stall of ``reader`` past ``timeout`` s; what to check comes from the
     reader itself (``stall_hint``: a serial port's baud, a Zenoh key's publisher), since advice
@@ -191,6 +104,15 @@ class FollowLoop:
     where the target comes from (`FollowMode` with the config's mount by default, or
     `orientbridge.gimbal.stabilize.StabilizeMode`). ``reference``: for simulations, the true
     IMU orientation (ENU/FLU) at a time of ``clock``, to measure the error against the truth.
+    ``keep_series``: keep every cycle's errors in the report's lists (the statistics are kept
+    in fixed memory either way).
+
+    The loop degrades instead of quitting on a noisy bus: a goal write or a read that fails
+    skips that cycle's use of it and is counted; housekeeping (arming and re-arming the
+    watchdog, a reboot with ``recover``) that fails is tried again on a later cycle. It ends
+    (`FollowError`, the CLI then switches torque off) only on what is real: a servo that
+    answers no read for ``control.servo_timeout``, a confirmed hardware error without
+    ``recover``, a goal outside a joint's limits (refused by the bus), a port that is gone.
     """
 
     def __init__(
@@ -203,6 +125,7 @@ class FollowLoop:
         clock: Callable[[], float] = time.monotonic,
         mode: TargetMode | None = None,
         reference: Callable[[float], tuple] | None = None,
+        keep_series: bool = False,
     ):
         self.reader = reader
         self.rig = rig
@@ -213,9 +136,12 @@ class FollowLoop:
         self.mode = mode or FollowMode(config.mount)
         self.reference = reference
         self.controller = GimbalController(config.pan, config.tilt, c, roll=config.roll)
-        self.tracker = TargetTracker(c.smoothing)
+        # past the prediction's horizon a turn slows down as the slowest joint can
+        self.tracker = TargetTracker(
+            c.smoothing, brake_accel=min(axis.max_accel for axis in config.axes)
+        )
         self.sample_clock = SampleClock(c.imu_latency)
-        self.report = FollowReport(error_name=self.mode.error_name)
+        self.report = FollowReport(error_name=self.mode.error_name, keep_series=keep_series)
         self.period = 1.0 / c.min_rate_hz
         #: running averages (s): one write + read on the bus, one cycle, one sample interval
         self.bus_time = 0.0
@@ -229,6 +155,8 @@ class FollowLoop:
         self._recovered_at: dict[int, list[float]] = {}
         self._t0: float | None = None
         self._watchdog_due = False  # armed by the next cycle, after its goal write
+        self._heard: dict[int, float] = {}  # when each servo last answered a read
+        self._last_check = -math.inf
         self.started = False
 
     # ------------------------------------------------------------------ life cycle
@@ -240,6 +168,10 @@ class FollowLoop:
         Armed here instead, whatever runs between start and the loop (a Zenoh session's first
         samples, lazy imports, a web server starting) would count as a host pause and trip it.
         """
+        with _patient(self.rig.bus):
+            self._start()
+
+    def _start(self) -> None:
         self.rig.setup()
         self.started = True  # from here on, close() switches the torque off
         self.controller = GimbalController(
@@ -255,16 +187,18 @@ class FollowLoop:
             self.rig.arm_watchdog(watchdog)  # P1 has none: says so in the rig's notes
         self.rig.write_goal(self.controller.goal)
         self._t0 = self._last_t = self._last_sample_t = self.clock()
+        self._heard = dict.fromkeys(self.rig.ids, self._t0)
 
     def close(self, keep_torque: bool = False) -> None:
         """Torque off (or, with ``keep_torque``, hold with the watchdog disarmed)."""
         if not self.started:
             return
         self.started = False
-        if keep_torque:
-            self.rig.disarm_watchdog()
-        else:
-            self.rig.release()
+        with _patient(self.rig.bus):  # confirmed on a noisy bus too
+            if keep_torque:
+                self.rig.disarm_watchdog()
+            else:
+                self.rig.release()
 
     # ------------------------------------------------------------------ cycles
 
@@ -357,26 +291,33 @@ class FollowLoop:
         else:
             goal = self.controller.step(self.tracker.q, dt)
         t_write = self.clock()
-        self.rig.write_goal(goal)
+        try:
+            self.rig.write_goal(goal)
+        except DynamixelError as exc:
+            if not _transient(exc):
+                raise
+            self.report.missed_writes += 1  # the next cycle's goal goes instead
         self.report.cycles += 1
         joints = self.rig.read_joints()
         t_read = self.clock()
         self.bus_time = _average(self.bus_time, t_read - t_write)
+        self._check_heard(joints, now)
         # the positions were sampled about half way through the write and the read
-        error, roll, bound = self._measure(goal, joints, 0.5 * (t_write + t_read))
+        error, roll, bound, orientation = self._measure(goal, joints, 0.5 * (t_write + t_read))
         if error is not None:
-            report = self.report
-            if report.acquired_at is None and error <= self.config.control.tolerance:
-                report.acquired_at = now - (self._t0 if self._t0 is not None else now)
-                report.acquiring_cycles = len(report.errors)
-            self.report.errors.append(error)
-            if bound is not None:
-                self.report.lower_bounds.append(bound)
+            self.report.add(
+                error,
+                t=now - (self._t0 if self._t0 is not None else now),
+                tolerance=self.config.control.tolerance,
+                orientation=orientation,
+                bound=bound,
+            )
         if self._watchdog_due:
-            self._watchdog_due = False
-            self.rig.arm_watchdog(self.config.control.watchdog)
-        if None in joints or now >= self._next_error_check:
+            self._housekeeping(self._arm_watchdog)
+        missed = None in joints and now - self._last_check >= MISSED_READ_CHECK_S
+        if missed or now >= self._next_error_check:
             self._next_error_check = now + self.config.control.error_check_s
+            self._last_check = now
             self._check_hardware(goal)
         return CycleStatus(
             now,
@@ -406,26 +347,28 @@ class FollowLoop:
         return self.tracker.predict(t)
 
     def _measure(self, goal: Goal, joints, t: float):
-        """(error, residual roll, lower bound) of a cycle whose present positions ``joints``
-        were read at ``t``: error and bound None when unknown."""
+        """(error, residual roll, lower bound, orientation error) of a cycle whose present
+        positions ``joints`` were read at ``t``: None where unknown (the orientation error is
+        measured in stabilize mode on three axes only)."""
         seen = self.target_at(t)
         if seen is None:
-            return None, 0.0, None
+            return None, 0.0, None, None
         target, rate = seen
         pointing = self.mode.pointing_only
+        orientation = None
         try:
             roll = roll_components(target, goal.pan, goal.tilt)
             if len(joints) > 2:
                 roll = (roll - goal.roll + math.pi) % (2.0 * math.pi) - math.pi
             error = joints_error(target, joints[:2] if pointing else joints)
             if pointing and len(joints) > 2 and error is not None:
-                self.report.orientation_errors.append(joints_error(target, joints))
+                orientation = joints_error(target, joints)
         except (ValueError, ZeroDivisionError, TypeError):
-            return None, 0.0, None
+            return None, 0.0, None, None
         if error is None or not math.isfinite(error):
-            return None, roll, None
+            return None, roll, None, None
         axes = 2 if pointing else len(joints)
-        return error, roll, self._lower_bound(target, rate, axes)
+        return error, roll, self._lower_bound(target, rate, axes), orientation
 
     def _lower_bound(self, target, rate, axes: int) -> float | None:
         """The angle the target turns in one sample interval plus one bus round trip: what the
@@ -439,7 +382,40 @@ class FollowLoop:
             wx, wy, wz = wy * fz - wz * fy, wz * fx - wx * fz, wx * fy - wy * fx
         return math.sqrt(wx * wx + wy * wy + wz * wz) * (self.sample_interval + self.bus_time)
 
+    def _check_heard(self, joints, now: float) -> None:
+        """End the loop when a servo has answered no read for ``control.servo_timeout``."""
+        limit = self.config.control.servo_timeout
+        for axis, joint in zip(self.rig.axes, joints, strict=True):
+            if joint is not None:
+                self._heard[axis.id] = now
+            elif now - self._heard.get(axis.id, now) > limit:
+                silent = now - self._heard[axis.id]
+                raise FollowError(
+                    f"{axis.name} servo ID {axis.id} has answered no read for {silent:.2f} s "
+                    f"([control] servo_timeout_s = {limit:g}); check its power, wiring and "
+                    "connectors, then run again"
+                )
+
+    def _housekeeping(self, task, *args) -> bool:
+        """Run a housekeeping ``task``; a failure on the bus (no reply, a damaged packet) is
+        counted and the task tried again on a later cycle. Returns whether it ran."""
+        try:
+            task(*args)
+            return True
+        except DynamixelError as exc:
+            if not _transient(exc):
+                raise
+            self.report.housekeeping_retries += 1
+            self._next_error_check = self.clock()  # the next cycle checks again
+            return False
+
+    def _arm_watchdog(self) -> None:
+        self.rig.arm_watchdog(self.config.control.watchdog)
+        self._watchdog_due = False
+
     def _check_hardware(self, goal: Goal) -> None:
+        """Read the servos' hardware error status (faults are acted on only once the bus has
+        confirmed them), recover or end, then check the watchdog."""
         faults = self.rig.hardware_errors()
         for dxl_id, err in faults.items():
             msg = f"servo ID {dxl_id} reports a hardware error: {err}"
@@ -458,10 +434,14 @@ class FollowLoop:
                     "the fault keeps coming back, so remove the cause (a jammed axis, the load, "
                     "heat, the supply) before running again"
                 )
+            if not self._housekeeping(self.rig.recover, dxl_id, goal):
+                self.controller.stats.events.append(
+                    f"servo ID {dxl_id}: reboot failed on the bus; trying again"
+                )
+                continue
             self._recovered_at[dxl_id] = [*recent, now]
-            self.rig.recover(dxl_id, goal)
             self.controller.stats.events.append(f"servo ID {dxl_id} rebooted and restored")
-        self._check_watchdog(goal)
+        self._housekeeping(self._check_watchdog, goal)
 
     def _check_watchdog(self, goal: Goal) -> None:
         """Find a tripped bus watchdog, re-arm it and send the goal again, and say so.
@@ -473,7 +453,16 @@ class FollowLoop:
         check = getattr(self.rig.bus, "check_watchdog", None)
         if check is None or not self.rig.torque_on or not self.rig.watchdog_armed:
             return
-        tripped = check(self.rig.ids, rearm=True)
+        try:
+            tripped = check(self.rig.ids, rearm=True)
+        except ServoStatusError as exc:
+            if exc.status.error != P2ErrorNumber.DATA_RANGE:
+                raise
+            # the goal sent again after re-arming was refused: the re-arm did not reach the
+            # servo, or it tripped once more; the next cycle checks again
+            self.report.housekeeping_retries += 1
+            self._next_error_check = self.clock()
+            return
         if tripped:
             self.report.watchdog_trips += 1
             self.controller.stats.events.append(
@@ -515,6 +504,30 @@ class FollowLoop:
         r.hardware_errors = self.rig.stats.hardware_errors
         r.recoveries = self.rig.stats.recoveries
         return r
+
+
+@contextlib.contextmanager
+def _patient(bus):
+    """The set-up and the release have no cycle to keep: on a noisy bus their transactions
+    may try more often."""
+    retries = getattr(bus, "retries", None)
+    if isinstance(retries, int):
+        bus.retries = max(retries, SETUP_RETRIES)
+    try:
+        yield
+    finally:
+        if isinstance(retries, int):
+            bus.retries = retries
+
+
+def _transient(exc: Exception) -> bool:
+    """Whether a bus error is noise the loop rides through (no valid reply after the bus's
+    retries, or the servo saw a damaged packet), not a fault, a limit or a port that is gone."""
+    if isinstance(exc, CommunicationError):
+        return True
+    if isinstance(exc, ServoStatusError):
+        return exc.status.protocol >= 2.0 and exc.status.error == P2ErrorNumber.CRC
+    return False
 
 
 def _average(mean: float, value: float) -> float:

@@ -37,9 +37,9 @@ _names = itertools.count()
 class VirtualImu:
     """A simulated IMU (``protocol`` frames at ``rate`` Hz along ``motion``) on the virtual
     clock of the simulated servo bus ``sim``. ``on_step(t)`` is called every ``step_s`` of
-    simulated time while a read waits."""
+    simulated time while a read waits (``step_s`` None: time moves in one step)."""
 
-    def __init__(self, sim, protocol="xsens", rate=100.0, *, step_s=0.001, on_step=None, **motion):
+    def __init__(self, sim, protocol="xsens", rate=100.0, *, step_s=None, on_step=None, **motion):
         self.device = SimulatedImu(protocol, rate=rate, **motion)
         self.parser = get_parser(protocol)
         self.sim = sim
@@ -57,7 +57,7 @@ class VirtualImu:
         due = self.t0 + self.sent / self.device.rate
         end = min(due, now + timeout)
         while now < end - 1e-12:
-            self.sim.advance(min(self.step_s, end - now))
+            self.sim.advance(end - now if self.step_s is None else min(self.step_s, end - now))
             now = self.sim.clock.now()
             if self.on_step is not None:
                 self.on_step(now)
@@ -78,11 +78,13 @@ class VirtualImu:
 @dataclass
 class SimulatedRun:
     """A simulated follow run: the loop's report, and the error (radians) every ``probe_s``
-    from the simulated servos' positions (``continuous``, with its times ``times``)."""
+    from the simulated servos' positions (``continuous``, with its times ``times`` and the
+    joint angles ``joints``)."""
 
     report: FollowReport
     continuous: list[float] = field(default_factory=list)
     times: list[float] = field(default_factory=list)
+    joints: list[tuple[float, ...]] = field(default_factory=list)
 
     def percentiles(self, ps=(50, 95, 99), skip_s: float = 0.0) -> dict[int, float]:
         """Percentiles (degrees, nearest rank) of the continuous error after ``skip_s``."""
@@ -123,7 +125,13 @@ def simulated_follow(
 
     imu = VirtualImu(sim, protocol, rate, step_s=probe_s, on_step=probe, **motion)
     loop = FollowLoop(
-        imu, rig, config, clock=sim.clock.now, mode=mode, reference=imu.true_orientation
+        imu,
+        rig,
+        config,
+        clock=sim.clock.now,
+        mode=mode,
+        reference=imu.true_orientation,
+        keep_series=True,
     )
     try:
         run.report = loop.run(duration=duration)
@@ -140,6 +148,7 @@ def simulated_follow(
             joints_error(target, joints[:2] if loop.mode.pointing_only else joints)
         )
         run.times.append(t)
+        run.joints.append(joints)
     return run
 
 

@@ -10,12 +10,14 @@ next redraw, counting rows, leaves stale lines and a second header behind.
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections import deque
 from collections.abc import Callable
 from typing import TextIO
 
+from orientbridge.output.fit import cut as _cut
+from orientbridge.output.fit import fit as _fit
+from orientbridge.output.fit import terminal_width
 from orientbridge.protocols.base import ParserStats, Sample
 from orientbridge.rotation import gimbal_margin, quat_to_euler
 
@@ -44,19 +46,6 @@ class RateMeter:
 
 def _signed(values, fmt: str = "{:+9.3f}") -> str:
     return "  ".join(fmt.format(v) for v in values)
-
-
-def _cut(line: str, room: int) -> str:
-    return line if len(line) <= room else line[: max(room - 3, 0)] + "..."[: max(room, 0)]
-
-
-def _fit(room: int, *variants: str) -> str:
-    """The first of ``variants`` (fullest first) that fits in ``room`` columns, else the
-    shortest one cut to fit."""
-    for line in variants:
-        if len(line) <= room:
-            return line
-    return _cut(variants[-1], room)
 
 
 class LiveTable:
@@ -112,10 +101,9 @@ class LiveTable:
         """Columns to fit: as given, else the terminal's (80 when it cannot be asked)."""
         if self._width is not None:
             return self._width
-        try:
-            return os.get_terminal_size(self.stream.fileno()).columns or 80
-        except (AttributeError, OSError, ValueError):
-            return 80
+        if self.ansi:  # a terminal asked for (ansi=True) may be a test's stream: 80 then
+            return terminal_width(self.stream, 80) or 80
+        return 80
 
     def lines(self, width: int | None = None) -> list[str]:
         """The block's lines for the latest sample, each at most ``width - 1`` characters

@@ -17,6 +17,15 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
 
+#: Baud rates any USB-UART (and most IMUs) offer; `with_common_bauds` adds a device's own.
+COMMON_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)
+
+
+def with_common_bauds(*extra: int) -> tuple[int, ...]:
+    """`COMMON_BAUDS` plus a device's ``extra`` rates, ascending (a parser's ``baud_rates``)."""
+    return tuple(sorted({*COMMON_BAUDS, *extra}))
+
+
 @dataclass(slots=True)
 class Sample:
     """One decoded orientation.
@@ -93,6 +102,11 @@ class Parser:
     #: subclass that answers the host), hosted by ``imusim://``; None: ``imusim://`` streams
     #: ``encode_sample`` frames and ignores what the host writes.
     simulator: ClassVar[type | None] = None
+    #: Optional: the family's set-up conversation (a `protocols.setups.DeviceSetup` subclass:
+    #: output rate and content, baud, save, query), run by `orientbridge.setup`; None: nothing
+    #: to set up from the host (``setup_note`` may say why).
+    setup_class: ClassVar[type | None] = None
+    setup_note: ClassVar[str] = ""
 
     stats: ParserStats = field(default_factory=ParserStats, init=False)
     _buf: bytearray = field(default_factory=bytearray, init=False, repr=False)

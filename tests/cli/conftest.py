@@ -67,9 +67,12 @@ class ServoSim:
             handler = PacketHandler(2.0)
             states = []
             for dxl_id in (1, 2):
-                for _ in range(3):
+                # the simulator answers within milliseconds, but a loaded machine may not run
+                # it for a while: retry for seconds rather than call the servo gone
+                deadline = time.monotonic() + 15
+                while True:
                     value, comm, _err = handler.read1ByteTxRx(port, dxl_id, TORQUE_ENABLE)
-                    if comm == COMM_SUCCESS:
+                    if comm == COMM_SUCCESS or time.monotonic() > deadline:
                         break
                     time.sleep(0.05)
                 assert comm == COMM_SUCCESS, f"ID {dxl_id} did not answer the read-back"

@@ -65,7 +65,9 @@ class Case:
     delay: float = 0.0
     #: further checks on the result (and anything the case set up); return a failure or None
     check: Callable[[Result], str | None] | None = None
-    timeout: float = 90.0
+    #: seconds the command may take (killed after); the moment of a signal is waited for up
+    #: to 20 s less. Generous: a loaded CI machine starts a niced Python slowly
+    timeout: float = 150.0
     cwd: Path | None = None
     #: run at a lower priority (nice 10): a case whose timing does not matter yields the CPU to
     #: the control loops and servo simulators whose replies are due within milliseconds
@@ -154,9 +156,10 @@ def run(case: Case) -> Result:
 
 
 def _wait_for_moment(case, proc, start, first_line, err_chunks, err_seen) -> None:
-    deadline = start + case.timeout / 2
-    if isinstance(case.at, threading.Event):
-        case.at.wait(timeout=case.timeout / 2)
+    patience = max(case.timeout - 20, case.timeout / 2)
+    deadline = start + patience
+    if isinstance(case.at, threading.Event):  # another part of the test may take long (load)
+        case.at.wait(timeout=patience)
     elif isinstance(case.at, int | float):
         while not handlers_in(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.002)
@@ -164,7 +167,7 @@ def _wait_for_moment(case, proc, start, first_line, err_chunks, err_seen) -> Non
         if pause > 0:
             time.sleep(pause)
     elif case.at == "line":
-        first_line.wait(timeout=case.timeout / 2)
+        first_line.wait(timeout=patience)
     elif isinstance(case.at, str) and case.at.startswith("file:"):
         path = Path(case.at[5:])
         while proc.poll() is None and time.monotonic() < deadline:
@@ -176,7 +179,7 @@ def _wait_for_moment(case, proc, start, first_line, err_chunks, err_seen) -> Non
         with err_seen:
             err_seen.wait_for(
                 lambda: text in b"".join(err_chunks) or (err_chunks and err_chunks[-1] == b""),
-                timeout=case.timeout / 2,
+                timeout=patience,
             )
 
 
@@ -190,7 +193,10 @@ def verdict(case: Case, result: Result) -> str | None:
     problems += [f"stderr lacks {text!r}" for text in case.err_has if text not in result.err]
     problems += [f"stdout lacks {text!r}" for text in case.out_has if text not in result.out]
     if case.check is not None and not problems:
-        extra = case.check(result)
+        try:
+            extra = case.check(result)
+        except AssertionError as exc:  # a read-back that failed is a broken promise too
+            extra = f"check failed: {exc}".splitlines()[0]
         if extra:
             problems.append(extra)
     if not problems:

@@ -78,3 +78,29 @@ def test_the_views_page_mode_reports_no_imu_stall():
     assert source.stall_text(0.5, 0) is None
     source.set_mode("imu")
     assert "IMU stalled for 0.5 s" in source.stall_text(0.5, 10)
+
+
+def test_force_over_a_split_recording_replaces_all_its_parts(tmp_path, capsys):
+    """A split recording over the parts of an earlier one is refused with every part
+    untouched; with --force the earlier parts all go (a fourth old part must not be read as
+    part of the new three-part recording), and the new parts replay as one log."""
+    out = tmp_path / "run.oblog"
+    url = "imusim://xsens?rate=200&speed=max&duration=6"
+    argv = ["record", "--port", url, "--protocol", "xsens", "-o", str(out)]
+    assert main([*argv, "--split-duration", "1.6"]) == 0  # 0-1.6, ..., 4.8-6.0: four parts
+    old = {p.name: p.read_bytes() for p in tmp_path.glob("run_*.oblog")}
+    assert len(old) == 4
+    capsys.readouterr()
+    assert main([*argv, "--split-duration", "3"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in tmp_path.glob("run_*.oblog")} == old
+    assert main([*argv, "--split-duration", "3", "--force"]) == 0
+    assert "removed" in capsys.readouterr().err
+    parts = sorted(str(p) for p in tmp_path.glob("run_*.oblog"))
+    assert [p.rsplit("/", 1)[-1] for p in parts] == [
+        "run_000.oblog",
+        "run_001.oblog",
+        "run_002.oblog",
+    ]
+    assert main(["replay", *parts, "--format", "jsonl"]) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 1201

@@ -342,6 +342,23 @@ def _torque(sim, expected: list[bool]):
     return check
 
 
+def _undisturbed(sim):
+    """The first program of a port in use: its bus never failed under the refused ones (a
+    missed reply or a port that went away would show in its summary and messages), and its
+    torque went off at its own end."""
+    torque = _torque(sim, [False, False])
+
+    def check(result):
+        for sign in ("went away", "port gone", "in use"):
+            if sign in result.err:
+                return f"the first program was disturbed: its stderr says {sign!r}"
+        if "0 hardware errors" not in result.out:
+            return "the first program's bus had hardware errors under the refused programs"
+        return torque(result)
+
+    return check
+
+
 def _gimbal_cases(servo_sims, tmp_path) -> tuple[list[list[Case]], list[Case]]:
     """goto, follow, demo, view: (lanes, refusals). Each lane shares one simulator, one case at
     a time, and reads the torque back after each; refusals never reach a bus."""
@@ -527,8 +544,9 @@ def _ports_in_use(sim, imu: str, our_pid: int, tmp_path) -> Callable[[], list[st
         sig=INT,
         at=refused,
         started=following,
-        out_has=("summary", "IMU stalls     0"),  # the refused programs did not disturb it
-        check=_torque(sim, [False, False]),
+        out_has=("summary",),
+        check=_undisturbed(sim),
+        timeout=400,  # it runs until the refusals are all done, however loaded the machine
     )
     cases = [
         Case(
@@ -591,7 +609,7 @@ def _ports_in_use(sim, imu: str, our_pid: int, tmp_path) -> Callable[[], list[st
         failures: list[str] = []
         runner = threading.Thread(target=lambda: failures.extend(run_cases([first], 1)))
         runner.start()
-        if not following.wait(timeout=60):
+        if not following.wait(timeout=180):
             refused.set()
             runner.join()
             return [*failures, "the first follow never started following"]

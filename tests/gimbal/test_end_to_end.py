@@ -20,8 +20,7 @@ from orientbridge.dynamixel.bus import DynamixelBus
 from orientbridge.gimbal.config import GimbalConfig
 from orientbridge.gimbal.follow import FollowError, FollowLoop
 from orientbridge.gimbal.rig import GimbalRig
-from orientbridge.imusim.device import SimulatedImu
-from orientbridge.protocols import get_parser
+from orientbridge.gimbal.simrun import VirtualImu
 from orientbridge.streaming import SampleReader
 
 IMU = "imusim://xsens?motion=sweep&rate=200"
@@ -38,42 +37,16 @@ def torques(name):
     return [bus.servo(i).torque_enabled for i in (1, 2)]
 
 
-class VirtualClockImu:
-    """The simulated IMU of ``imusim://`` on the servo simulator's virtual clock.
-
-    ``read(timeout)`` moves simulated time (servos included) to the next sample, at most
-    ``timeout`` ahead, and returns what the real xsens parser decodes from the frames sent by
-    then, as `SampleReader.read` would on a port. Nothing depends on how fast the host runs.
-    """
-
-    def __init__(self, sim_bus, rate=200.0, **motion):
-        self.device = SimulatedImu("xsens", rate=rate, **motion)
-        self.parser = get_parser("xsens")
-        self.sim = sim_bus
-        self.t0 = sim_bus.clock.now()
-        self.sent = 0
-
-    def read(self, timeout):
-        now = self.sim.clock.now()
-        due = self.t0 + self.sent / self.device.rate
-        target = min(due, now + timeout)
-        if target > now:
-            self.sim.advance(target - now)
-        n = math.floor((self.sim.clock.now() - self.t0) * self.device.rate + 1e-9) + 1 - self.sent
-        if n <= 0:
-            return []
-        data = b"".join(map(self.device.frame, self.device.samples(self.sent, n)))
-        self.sent += n
-        return self.parser.feed(data)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
+def VirtualClockImu(sim_bus, rate=200.0, **motion):
+    """The simulated IMU of ``imusim://`` (xsens frames) on the servo simulator's virtual
+    clock (`orientbridge.gimbal.simrun.VirtualImu`): nothing depends on the host's speed."""
+    return VirtualImu(sim_bus, "xsens", rate, **motion)
 
 
-def run_follow(url, duration, recover=False, imu=IMU, virtual_imu=None, before_close=None):
+def run_follow(
+    url, duration, recover=False, imu=IMU, virtual_imu=None, before_close=None, cycles=None
+):
+    """Follow for ``duration`` seconds (or until ``cycles`` cycles, if given, ran first)."""
     config = GimbalConfig(port=url)
     bus = DynamixelBus(url, latency_ms=1).open()
     if virtual_imu is None:
@@ -84,7 +57,8 @@ def run_follow(url, duration, recover=False, imu=IMU, virtual_imu=None, before_c
     loop = FollowLoop(reader, GimbalRig(bus, config), config, recover=recover, clock=clock)
     with loop.reader:
         try:
-            report = loop.run(duration=duration)
+            done = None if cycles is None else (lambda: loop.report.cycles >= cycles)
+            report = loop.run(duration=duration, should_stop=done)
         finally:
             if before_close is not None:
                 before_close()
@@ -113,8 +87,9 @@ def test_follow_tracks_through_the_real_sdk_and_releases_torque():
 
 
 def test_fault_injection_loop_goes_on_with_bounded_retries():
-    # On the virtual clock, so the cycle count does not depend on the machine's load; simulated
-    # time still follows real time while the SDK waits out a dropped reply.
+    # On the virtual clock; simulated time still follows real time while the SDK waits out a
+    # dropped reply, so on a loaded machine those waits eat simulated seconds: the run is
+    # bounded on cycles (within a generous simulated time), not on seconds.
     name, url = sim_url(drop=0.1, corrupt=0.1, seed=3, clock="virtual")
 
     def heal_the_bus():
@@ -123,15 +98,17 @@ def test_fault_injection_loop_goes_on_with_bounded_retries():
         # transactions came before would decide the outcome: release on a clean bus.
         registry.get_bus(name).faults.config = FaultConfig()
 
-    report, bus = run_follow(url, 0.6, virtual_imu=dict(motion="sweep"), before_close=heal_the_bus)
+    report, bus = run_follow(
+        url, 30.0, virtual_imu=dict(motion="sweep"), before_close=heal_the_bus, cycles=60
+    )
     stats = bus.stats
-    assert report.cycles > 50
+    assert report.cycles >= 60
     assert stats.timeouts > 0 and stats.crc_errors > 0
     # retries are bounded: at most bus.retries per operation that expects a reply
     assert 0 < stats.retries <= bus.retries * (stats.tx - stats.sync_writes)
     assert stats.failures <= report.read_misses + 1
     assert report.read_misses == 0 or report.read_misses < report.cycles * 0.1
-    assert len(report.errors) >= report.cycles - report.read_misses
+    assert report.measured >= report.cycles - report.read_misses
     assert torques(name) == [False, False]
 
 
@@ -405,7 +382,7 @@ def test_demo_stabilize_on_three_axes_holds_the_world_and_says_the_targets(capsy
     assert rc == 0
     assert "roll ID 3" in out and "a boat's deck" in out
     summary = out[out.index("summary") :]
-    for field in ("world pointing error p50", "orientation  p50", "lower bound    p50"):
+    for field in ("world pointing error p50", "world orientation error p50", "lower bound    p50"):
         assert field in summary
     assert "targets        world pointing error: p95 <= 1.0 deg" in summary
     sim = registry.get_bus("dxlsim://?ids=1,2,3&model=XM430-W350")
@@ -590,3 +567,17 @@ def test_a_host_pause_longer_than_the_watchdog_is_found_and_rearmed():
     assert any("watchdog tripped" in e for e in report.events)
     assert tripped_now == [False, False]
     assert goals_taken == [bus.servo(i).goal_raw for i in (1, 2)]
+
+
+def test_roll_limits_the_servo_cannot_reach_are_refused_before_any_move(tmp_path, capsys):
+    config = tmp_path / "rig.toml"
+    # the joint's -10..10 deg sit at servo angles 290..310: outside what an XM430 reaches
+    config.write_text("[roll]\nmin_deg = -10\nmax_deg = 10\ncentre_offset_deg = 300\n")
+    name, url = sim_url(ids="1,2,3")
+    rc = main(["goto", "--servo-port", url, "--config", str(config), "--quat", "1,0,0,0"])
+    err = capsys.readouterr().err
+    assert rc == 3
+    assert "roll joint limits map to servo angles outside what XM430-W350 reaches" in err
+    assert "fix [roll] min_deg/max_deg or centre_offset_deg" in err
+    sim = registry.get_bus(name)
+    assert not any(sim.servo(i).torque_enabled for i in (1, 2, 3))

@@ -4,6 +4,7 @@ refusals of bad arguments that reach no port."""
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from orientbridge.cli import _options, main
@@ -57,9 +58,9 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
         seen.update(driver=driver_options, parser=options)
         real_init(self, port, protocol, baudrate, record, driver_options=driver_options, **options)
 
-    # header_extra and sniffed are plumbing (what a recording keeps, what detection read), not
-    # parser options
-    def spy_without_header(self, *args, header_extra=None, sniffed=None, **kwargs):
+    # header_extra, sniffed and setup are plumbing (what a recording keeps, what detection
+    # read, --setup), not parser options
+    def spy_without_header(self, *args, header_extra=None, sniffed=None, setup=None, **kwargs):
         spy(self, *args, **kwargs)
 
     monkeypatch.setattr(SampleReader, "__init__", spy_without_header)
@@ -68,7 +69,9 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
     argv += ["-O", "rate_hz=50", "-O", "imu=false"]
     assert main(argv) == 0
     assert seen == {"driver": {"rate_hz": 50.0, "imu": False}, "parser": {"imu": False}}
-    assert len(capsys.readouterr().out.splitlines()) == 11
+    # the simulated hub streams nothing until the driver's Set Feature, then at its 50 Hz
+    times = [json.loads(line)["t"] for line in capsys.readouterr().out.splitlines()]
+    assert len(times) >= 2 and np.allclose(np.diff(times), 1 / 50)
 
 
 def test_a_key_of_parser_and_driver_sets_both_and_help_says_so(capsys):

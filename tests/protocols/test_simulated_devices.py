@@ -16,11 +16,16 @@ from orientbridge.protocols.simulated import SimulatedDevice
 
 #: protocol -> its family's simulated device, "package.sim:Class" under orientbridge.protocols
 FAMILY_DEVICES = {
+    "bno08x-rvc": "bno08x.sim:SimulatedBno08xRvc",
     "bno08x-shtp": "bno08x.sim:SimulatedBno08xShtp",
+    "mavlink": "mavlink.sim:SimulatedMavlink",
     "mip": "mip.sim:SimulatedMip",
+    "mpu6050-dmp": "mpu6050_dmp.sim:SimulatedMpu6050Dmp",
     "text": "text.sim:SimulatedTextFirmware",
     "um7": "um7.sim:SimulatedUM7",
     "vectornav": "vectornav.sim:SimulatedVectorNav",
+    "witmotion": "witmotion.sim:SimulatedWitMotion",
+    "xsens": "xsens.sim:SimulatedXsens",
 }
 
 
@@ -52,7 +57,12 @@ def test_the_device_is_in_its_family_package_and_sends_the_factory_output(name):
     assert worst < 0.05, f"{name}: {worst:.4f} deg off after the wire"
 
 
-@pytest.mark.parametrize("name", sorted(FAMILY_DEVICES))
+#: devices that stream only their samples from power-on (a BNO08x starts with every sensor off,
+#: the autopilot adds a HEARTBEAT: their answering devices have tests of their own)
+STREAMING = sorted(set(FAMILY_DEVICES) - {"bno08x-shtp", "mavlink"})
+
+
+@pytest.mark.parametrize("name", STREAMING)
 def test_the_port_hosts_the_device_and_sends_its_stream(name):
     expected = SimulatedImu(name).samples(0, 21)  # the port's defaults: 100 Hz, spin_z, seed 0
     port = open_port(f"imusim://{name}?speed=max&duration=0.2")

@@ -42,7 +42,12 @@ from orientbridge.protocols.bno055.parser import (
     read_request,
     write_request,
 )
-from orientbridge.protocols.bno055.sim import SimulatedBno055, SimulatedBno055Port
+from orientbridge.protocols.bno055.setup import Bno055Setup
+from orientbridge.protocols.bno055.sim import (
+    SimulatedBno055,
+    SimulatedBno055Device,
+    SimulatedBno055Port,
+)
 
 __all__ = [
     "BUS_OVER_RUN",
@@ -79,15 +84,19 @@ __all__ = [
     "WRITE_SUCCESS",
     "Bno055Driver",
     "Bno055Parser",
+    "Bno055Setup",
     "G",
     "Reply",
     "Request",
     "SimulatedBno055",
+    "SimulatedBno055Device",
     "SimulatedBno055Port",
     "read_request",
     "write_request",
 ]
 
 Bno055Parser.driver_class = Bno055Driver
+Bno055Parser.simulator = SimulatedBno055Device
+Bno055Parser.setup_class = Bno055Setup
 
 PROTOCOLS = [Bno055Parser]

@@ -1,5 +1,5 @@
 """The simulated text-line firmware: the checksummed line orientbridge's reference firmware
-(``firmware_protocols/text/firmware``) prints for a sample.
+(``firmware_protocols/text/firmware``) prints for a sample, and its ``rate`` command.
 
 `SimulatedTextFirmware` is the device ``imusim://text`` hosts; `encode_sample` is its line as a
 function and `encode_line` writes any line of numbers.
@@ -7,22 +7,43 @@ function and `encode_line` writes any line of numbers.
 
 from __future__ import annotations
 
-from orientbridge.protocols._imu_math import xor8
+from typing import ClassVar
+
 from orientbridge.protocols.base import Sample
+from orientbridge.protocols.checksums import xor8
 from orientbridge.protocols.simulated import SimulatedDevice
+from orientbridge.protocols.sketches import REPLY_DELAY, CommandLines, answer_command
 
 __all__ = ["SimulatedTextFirmware", "encode_line", "encode_sample"]
 
 
 class SimulatedTextFirmware(SimulatedDevice):
-    """Our reference firmware printing ``$t,w,x,y,z*HH`` once per sample."""
+    """Our reference firmware printing ``$t,w,x,y,z*HH`` once per sample, and answering its
+    ``rate HZ`` / ``rate`` commands with a ``# rate=R`` line (``sketch``: which reference sketch
+    it is, for the rates it can do; ``none``: other firmware, which answers nothing)."""
 
     name = "text"
-    #: it answers nothing yet, so at speed=max its output may run ahead of the host's reads
-    max_ahead = None
+    url_options: ClassVar[dict[str, str]] = {
+        "sketch": "bno055 (default), bno08x: the reference sketch's rates; none: no commands"
+    }
+
+    def configure(self, options: dict[str, str]) -> None:
+        self.sketch = options.pop("sketch", "bno055")
+        if self.sketch not in ("bno055", "bno08x", "none"):
+            raise ValueError(f"sketch={self.sketch}: use sketch=bno055, bno08x or none")
+        self._commands = CommandLines()
 
     def encode(self, sample: Sample) -> bytes:
         return encode_sample(sample)
+
+    def receive(self, data: bytes, now: float) -> None:
+        if self.sketch == "none":
+            return
+        for line in self._commands.feed(data):
+            reply, new = answer_command(line, self.sketch, self.stream_rates().get("data", 0))
+            self.send(reply, now + REPLY_DELAY)
+            if new is not None:
+                self.set_stream("data", new, now + REPLY_DELAY)
 
 
 def encode_line(values: list[float], checksum: bool = True, digits: int = 6) -> bytes:
