@@ -7,13 +7,12 @@ import re
 import sys
 from pathlib import Path
 
-from orientbridge.cli._contract import FAILURE, IMU_SOURCE, stdout_gone
-from orientbridge.cli.common import CliError
+from orientbridge.cli._contract import FAILURE, IMU_SOURCE, USAGE, stdout_gone
+from orientbridge.cli.common import AUTO, CliError
 from orientbridge.output import FORMATS, make_output
 from orientbridge.protocols import ParserStats, names
 from orientbridge.protocols.frames import to_ros_enu_flu
 
-AUTO = "auto"
 _EULER = re.compile(r"^([xyz]{3}|[XYZ]{3})$")
 
 
@@ -257,8 +256,30 @@ def check_record_path(path: str | None, force: bool = False) -> str | None:
     return path
 
 
+def _disk_full(exc: Exception) -> bool:
+    from orientbridge.streaming import FULL_ERRNOS
+
+    return isinstance(exc, OSError) and exc.errno in FULL_ERRNOS
+
+
+def setup_status(exc) -> int:
+    """The exit status of a failed set-up (a `SetupError`; docs/cli.md): a refusal before
+    anything is done, a device that answered "no" or could not be moved, a port or device that
+    will not open or does not answer."""
+    from orientbridge.protocols.setups import BadRequest, BaudNotHeard, DeviceRefused
+
+    if isinstance(exc, BadRequest):
+        return USAGE
+    if isinstance(exc, DeviceRefused | BaudNotHeard):
+        return FAILURE
+    return IMU_SOURCE
+
+
 def cannot_record(path: str, exc: OSError) -> CliError:
-    """The refusal for a recording file that cannot be created (permissions, read-only disk)."""
+    """The refusal for a recording file that cannot be created (permissions, read-only disk,
+    a full one: then the contract's one line, with nothing kept)."""
+    if _disk_full(exc):
+        return CliError(f"disk full: {path} keeps 0 records (0.0 s)", status=FAILURE)
     return CliError(
         f"cannot record to {path!r}: {exc.strerror or exc}; name a new file in a folder you "
         "can write to (e.g. ~/run.oblog)",
@@ -324,10 +345,13 @@ def open_imu(
     try:
         setup_errors: tuple[type[Exception], ...] = ()
         if setup is not None:
-            from orientbridge.cli.setup import check_setup
-            from orientbridge.protocols.setups import SetupError
+            from orientbridge.protocols.setups import BadRequest, SetupError
+            from orientbridge.setup import check_request
 
-            check_setup(protocol, setup)  # a detected protocol: checked once it is known
+            try:  # a detected protocol: checked once it is known
+                check_request(protocol, setup)
+            except BadRequest as exc:
+                raise CliError(f"--setup: {exc}") from None
             setup_errors = (SetupError,)
         cls = get_protocol(protocol)
         parser_options, driver_options = split_options(protocol, cls, option_texts)
@@ -353,11 +377,11 @@ def open_imu(
                 **parser_options,
             )
         except setup_errors as exc:
-            from orientbridge.cli.setup import setup_status
-
             raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
         except (OSError, ValueError) as exc:
-            if record is not None and getattr(exc, "filename", None) == record:
+            if record is not None and (
+                getattr(exc, "filename", None) == record or _disk_full(exc)
+            ):  # a port gives no ENOSPC: the recording could not be created
                 raise cannot_record(record, exc) from None
             raise imu_port_error(port, exc, flag) from None
     finally:

@@ -12,8 +12,7 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass, replace
 
-from orientbridge.cli._io import AUTO
-from orientbridge.cli.common import CliError
+from orientbridge.cli.common import AUTO, CliError
 from orientbridge.protocols import get_protocol
 
 #: Driver parameters that are plumbing, not settings (the streaming code passes them).

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+#: ``--protocol auto`` / ``--baud auto``: detect it from the bytes
+AUTO = "auto"
+
 
 class CliError(Exception):
     """A refusal the user can act on: the message says what to type instead.

@@ -7,7 +7,7 @@ import argparse
 import math
 import sys
 
-from orientbridge.cli._contract import FAILURE, IMU_SOURCE, USAGE
+from orientbridge.cli._contract import IMU_SOURCE, USAGE
 from orientbridge.cli._io import (
     AUTO,
     baud_argument,
@@ -18,13 +18,12 @@ from orientbridge.cli._io import (
     number_argument,
     port_hint,
     say,
+    setup_status,
 )
 from orientbridge.cli.common import CliError
 from orientbridge.protocols.setups import (
     OUTPUTS,
     BadRequest,
-    BaudNotHeard,
-    DeviceRefused,
     SetupError,
     SetupRequest,
 )
@@ -95,15 +94,6 @@ def register(subparsers) -> None:
         help="tries after the first for each command (default: the family's)",
     )
     p.set_defaults(func=run)
-
-
-def setup_status(exc: SetupError) -> int:
-    """The exit status of a failed set-up (docs/cli.md)."""
-    if isinstance(exc, BadRequest):
-        return USAGE
-    if isinstance(exc, (DeviceRefused, BaudNotHeard)):
-        return FAILURE
-    return IMU_SOURCE  # the port would not open, the device did not answer
 
 
 def run(args) -> int:

@@ -27,8 +27,7 @@ from dynamixel_sdk import port_handler as sdk_port_handler
 from orientbridge.dynamixel import latency
 from orientbridge.dynamixel.errors import PortGoneError, PortOpenError
 from orientbridge.dynamixel.packets import HEADER_P2, crc16, stuff
-from orientbridge.ports import open_port
-from orientbridge.ports.locks import PortInUse
+from orientbridge.ports import PortInUse, open_port
 
 try:  # POSIX: tcflush & co. raise termios.error (not an OSError) on a vanished tty
     import termios

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import serial
 
+from orientbridge.ports.locks import PortInUse
+
+__all__ = ["PortInUse", "is_device", "open_port"]
+
 URL_HANDLER_PACKAGE = "orientbridge.ports.urlhandlers"
 
 if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
@@ -26,7 +30,7 @@ def open_port(url: str, baudrate: int = 115200, timeout: float | None = 0.1, **k
     A device is opened exclusively (pyserial's ``exclusive=True``, an advisory lock): if another
     program holds it, `PortInUse` says so at once, with its PID when it can be found.
     """
-    from orientbridge.ports.locks import PortInUse, is_lock_refusal, lock_holder
+    from orientbridge.ports.locks import is_lock_refusal, lock_holder
 
     exclusive = is_device(url) and kwargs.setdefault("exclusive", True)
     try:

@@ -178,7 +178,8 @@ def test_an_imu_only_stream_says_once_which_fields_to_enable(capsys):
     (line,) = parser.advice()
     assert "0x82, field 0x03 quaternion or 0x05 Euler" in line and "0x0C,0x0F" in line
     packet = RECORDED / "mip_sdk_example_sensor_packet.bin"
-    assert main(["replay", str(packet), "--protocol", "mip"]) == 0
+    # no sample decoded: status 1 (docs/cli.md), with the advice said once
+    assert main(["replay", str(packet), "--protocol", "mip"]) == 1
     err = capsys.readouterr().err
     assert err.count("no attitude field") == 1
 
