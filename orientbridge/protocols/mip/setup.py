@@ -56,6 +56,19 @@ _NAMES.update(
 _ATTITUDE = {FILTER_SET: (0x03, 0x05), SENSOR_SET: (0x0A, 0x0C)}
 
 
+class _Nack(DeviceRefused):
+    """A NACK field's refusal, with its error ``code``."""
+
+    def __init__(self, message: str, code: int) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def _firmware(version: int) -> str:
+    """MicroStrain's X.Y.ZZ notation of the u16 firmware version (1106 -> 1.1.06, mip_sdk)."""
+    return f"{version // 1000}.{version // 100 % 10}.{version % 100:02d}"
+
+
 class MipSetup(DeviceSetup):
     """The MIP set-up conversation (see the module docstring)."""
 
@@ -69,6 +82,7 @@ class MipSetup(DeviceSetup):
     def __init__(self, link) -> None:
         super().__init__(link)
         self._idled = False
+        self._legacy_streams = False  # a Generation 5 unit: streams by their legacy ids
 
     @classmethod
     def check(cls, request: SetupRequest) -> None:
@@ -89,7 +103,7 @@ class MipSetup(DeviceSetup):
                     continue
                 if code:
                     meaning = cmd.ACK_CODES.get(code, "unknown code")
-                    raise DeviceRefused(f"mip answered NACK {code} ({meaning}) to {what}")
+                    raise _Nack(f"mip answered NACK {code} ({meaning}) to {what}", code)
                 return packet
             return None
 
@@ -114,9 +128,20 @@ class MipSetup(DeviceSetup):
         self.send(cmd.MESSAGE_FORMAT, body, f"Message Format {desc_set:#04x}")
 
     def _stream_on(self, desc_set: int) -> None:
-        self.send(
-            cmd.DATASTREAM, bytes((cmd.APPLY, desc_set, 1)), f"Datastream Control {desc_set:#04x}"
-        )
+        """Datastream Control on for ``desc_set``: newer units take the descriptor set, a
+        Generation 5 unit only its legacy stream id (mip_sdk); an invalid-parameter NACK to the
+        set is answered by trying the legacy id, which the rest of the set-up then uses."""
+        what = f"Datastream Control {desc_set:#04x}"
+        legacy = cmd.LEGACY_STREAM[desc_set]
+        if not self._legacy_streams:
+            try:
+                self.send(cmd.DATASTREAM, bytes((cmd.APPLY, desc_set, 1)), what)
+                return
+            except _Nack as refused:
+                if refused.code != 3:  # invalid parameter: the set is not a stream it knows
+                    raise
+            self._legacy_streams = True
+        self.send(cmd.DATASTREAM, bytes((cmd.APPLY, legacy, 1)), f"{what} (legacy id {legacy})")
 
     def _idle(self) -> None:
         self.send(cmd.SET_IDLE, b"", "Set to Idle")
@@ -132,12 +157,15 @@ class MipSetup(DeviceSetup):
                 decimation = max(1, min(0xFFFF, round(base / request.rate)))
             else:
                 decimation = min((d for _, d in current), default=max(1, base // 100))
+            untouched: set[str] = set()  # what the sensor set streams on as it was
             if request.outputs is not None:
                 wanted = request.outputs
             else:
                 wanted = tuple(
                     _NAMES[(FILTER_SET, d)] for d, _ in current if (FILTER_SET, d) in _NAMES
                 )
+                sensor = self.read_format(SENSOR_SET)
+                untouched = {_NAMES[SENSOR_SET, d] for d, _ in sensor if (SENSOR_SET, d) in _NAMES}
             fields = [
                 (desc, decimation)
                 for name, (s, desc) in FILTER_FIELDS.items()
@@ -153,7 +181,7 @@ class MipSetup(DeviceSetup):
             self._stream_on(FILTER_SET)
             rate = base / decimation
             report.rate = rate
-            report.outputs = tuple(o for o in self.outputs if o in wanted)
+            report.outputs = tuple(o for o in self.outputs if o in wanted or o in untouched)
             if request.rate is not None and abs(rate - request.rate) > 1e-9 * request.rate:
                 report.notes.append(
                     f"mip: {request.rate:g} Hz is not a whole decimation of the {base} Hz base "
@@ -214,7 +242,7 @@ class MipSetup(DeviceSetup):
             outputs=tuple(o for o in self.outputs if o in names),
             baud=struct.unpack(">I", field)[0] if field and len(field) == 4 else None,
             model=strings[0] if strings else None,
-            firmware=str(struct.unpack_from(">H", info)[0]) if len(info) >= 2 else None,
+            firmware=_firmware(struct.unpack_from(">H", info)[0]) if len(info) >= 2 else None,
             details={
                 "filter base rate": f"{base} Hz",
                 "model number": strings[1] if strings else "",
