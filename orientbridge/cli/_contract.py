@@ -261,7 +261,17 @@ class _GuardedBuffer:
         self._raw = inner
 
     def write(self, data):
-        return self._text._call_on(self._raw, "write", data)
+        """Write all of ``data``: a raw stream may take part of it (a pipe whose reader is
+        slow), and the rest is written after, never dropped; a reader gone meanwhile is
+        `StdoutGone` at the next part."""
+        view = memoryview(data).cast("B")
+        done = 0
+        while done < len(view):
+            wrote = self._text._call_on(self._raw, "write", view[done:])
+            if wrote is None:  # a non-blocking stream that took nothing now
+                continue
+            done += wrote
+        return done
 
     def flush(self):
         return self._text._call_on(self._raw, "flush")

@@ -624,6 +624,24 @@ def _ports_in_use(sim, imu: str, our_pid: int, tmp_path) -> Callable[[], list[st
     return scenario
 
 
+def test_a_slow_reader_of_stdout_gets_every_line(logs):
+    """A pipe takes part of a large write when its reader is slow (stdout unbuffered, as under
+    PYTHONUNBUFFERED): the rest is written after, never dropped."""
+    script = "sleep 0.5; wc -l"
+    replay = subprocess.Popen(
+        [*PY, "replay", str(logs["long"]), "--format", "jsonl"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=dict(ENV, PYTHONUNBUFFERED="1"),
+        cwd=ROOT,
+    )
+    counted = subprocess.run(["sh", "-c", script], stdin=replay.stdout, capture_output=True)
+    replay.stdout.close()
+    _, err = replay.communicate(timeout=120)
+    assert replay.returncode == 0 and b"Traceback" not in err, err
+    assert int(counted.stdout) == 6000  # 60 s at 100 Hz, every line
+
+
 def test_a_full_disk_ends_the_recording_in_one_line_and_it_replays(full_disk, logs):
     """ENOSPC in the middle of a recording: `disk full: FILE keeps N records (T s)`, status 1,
     and FILE holds those N records, readable up to where the disk ran out."""
