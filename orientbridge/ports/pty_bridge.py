@@ -4,7 +4,10 @@ Drivers such as rsl-comm-py, vectornav-vn200, witmotion or pymavlink call
 ``serial.Serial("/dev/ttyUSB0")`` themselves; given the path of a `PtyBridge` they run unchanged
 against any orientbridge port (``imusim://``, ``replay://``). The bridge copies what the program
 writes to the port and what the port sends to the program, in a thread. A pty has no baud rate:
-the port's own pacing (``imusim://`` in real time) is what the program sees. A driver whose calls
+the port's own pacing (``imusim://`` in real time) is what the program sees, and a simulated
+device with a baud rate of its own (a factory WitMotion at 9600) is served at that rate, also
+after the program moves it (the port follows the device: it is heard whatever rate the program
+opens the pty at). A driver whose calls
 wait in compiled code without releasing Python's lock (MicroStrain's MSCL) starves a bridge in
 its own process: serve the port from another one (``orientbridge simulate imu --pty-link``).
 """
@@ -87,6 +90,7 @@ class PtyBridge:
 
     def _serve(self) -> None:
         port, master = self.port, self._master
+        device = getattr(port, "device", None)  # an imusim:// port's simulated device
         try:
             while not self._stopping.is_set():
                 readable, _, _ = select.select([master], [], [], _POLL_S)
@@ -94,6 +98,9 @@ class PtyBridge:
                     data = os.read(master, 4096)
                     if data:
                         port.write(data)
+                baud = getattr(device, "baud", None)
+                if baud is not None and baud != port.baudrate:
+                    port.baudrate = baud  # no baud rate on a pty: stay at the device's
                 waiting = port.in_waiting
                 if waiting:
                     out = port.read(waiting)

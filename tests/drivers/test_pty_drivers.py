@@ -181,3 +181,25 @@ def test_witmotion_driver_reads_the_attitude():
         nearest = min(ours, key=lambda rpy: abs(rpy[2] - angle[2]))
         assert nearest == pytest.approx(angle, abs=1e-9)
         assert angle[:2] == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
+
+
+def test_a_device_with_a_baud_rate_of_its_own_is_served_at_it():
+    """A factory WitMotion talks at 9600: the port opened at 115200 would hear noise, but a pty
+    has no baud rate and the bridge keeps the port at the device's; the driver reads angles."""
+    witmotion = driver("witmotion", "witmotion")
+    tap, bridge = _served(f"imusim://witmotion?factory=1&{SWEEP}")
+    try:
+        imu = witmotion.IMU(bridge.path, baudrate=9600)
+        deadline = time.monotonic() + 5
+        angle = None
+        while angle is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+            angle = imu.get_angle()
+            angle = None if angle is None or None in angle else angle
+        imu.close()
+    finally:
+        bridge.stop()
+        tap.close()
+    assert tap.baudrate == 9600 and angle is not None
+    parser = get_parser("witmotion")
+    assert parser.feed(bytes(tap.rx), t_ns=0) and parser.stats.checksum_errors == 0
