@@ -24,7 +24,7 @@ import serial
 
 from orientbridge.logs import NOTE, RX, TX, LogWriter, create_log
 from orientbridge.ports import open_port
-from orientbridge.protocols import Sample, get_parser
+from orientbridge.protocols import ResolvedProtocol, Sample, resolve
 
 __all__ = ["PortGone", "RecordingFull", "SampleReader", "backoff_delays"]
 
@@ -74,20 +74,21 @@ class _RecordingPort:
 class SampleReader:
     """Samples of protocol ``protocol`` from port ``port`` (device path or pyserial URL).
 
-    ``baudrate`` defaults to the protocol's ``default_baud``; ``record`` is a log path
-    (``.oblog`` native, ``.bin`` raw rx bytes); ``driver_options`` go to the protocol's
-    ``driver_class`` (polled devices); ``header_extra`` is stored in the recording's header
-    (the CLI keeps the ``--option`` entries there); ``record_split`` ({"split_bytes": N,
-    "split_seconds": S}) splits the recording into ``run_000.oblog``, ...; other keyword options
-    configure the parser. ``sniffed`` (`orientbridge.protocols.detect.Sniffed`) hands over the
-    port that detection opened and the bytes it read, which are decoded and recorded first: none
-    is lost.
+    ``protocol``: a `ResolvedProtocol` (as the command line hands it down) or its name, resolved
+    here; ``self.protocol`` is its name, ``self.resolved`` the resolved protocol. ``baudrate``
+    defaults to the protocol's ``default_baud``; ``record`` is a log path (``.oblog`` native,
+    ``.bin`` raw rx bytes); ``driver_options`` go to the protocol's ``driver_class`` (polled
+    devices); ``header_extra`` is stored in the recording's header (the CLI keeps the
+    ``--option`` entries there); ``record_split`` ({"split_bytes": N, "split_seconds": S})
+    splits the recording into ``run_000.oblog``, ...; other keyword options configure the
+    parser. ``sniffed`` (`orientbridge.protocols.detect.Sniffed`) hands over the port that
+    detection opened and the bytes it read, which are decoded and recorded first: none is lost.
     """
 
     def __init__(
         self,
         port: str,
-        protocol: str,
+        protocol: str | ResolvedProtocol,
         baudrate: int | None = None,
         record: str | os.PathLike | None = None,
         *,
@@ -99,11 +100,11 @@ class SampleReader:
         **parser_options,
     ):
         self.url = str(port)
-        self.protocol = protocol
-        self.parser = get_parser(protocol, **parser_options)
-        cls = type(self.parser)
-        self.baudrate = int(baudrate or cls.default_baud)
-        self.driver_class = getattr(cls, "driver_class", None)
+        self.resolved = resolved = resolve(protocol)
+        self.protocol = resolved.name
+        self.parser = resolved.parser(**parser_options)
+        self.baudrate = int(baudrate or resolved.default_baud)
+        self.driver_class = resolved.driver_class
         self.driver_options = dict(driver_options or {})
         self.driver = None
         #: a `protocols.setups.SetupRequest` run on the port each time it opens (``--setup``)
@@ -131,7 +132,7 @@ class SampleReader:
                 self.recorder = create_log(
                     record,
                     **(record_split or {}),
-                    protocol=protocol,
+                    protocol=resolved.name,
                     baud=self.baudrate,
                     port=self.url,
                     extra=dict(header_extra or {}),
@@ -177,7 +178,7 @@ class SampleReader:
             return
         link = Link(
             self.port,
-            get_parser(self.protocol),
+            self.resolved.parser(),
             on_tx=lambda data: self._record(TX, data, None),
             on_rx=lambda t_ns, data: self._record(RX, data, t_ns),
             timeout=family.timeout,

@@ -292,11 +292,13 @@ def disk_full_line(path: str, full) -> str:
     return f"disk full: {path} keeps {full.records} records ({full.seconds:.1f} s)"
 
 
-def detect_source(port: str, protocol: str | None, baud, *, candidates=None):
+def detect_source(port: str, protocol, baud, *, candidates=None):
     """``--protocol auto`` / ``--baud auto``: detect on the open port, which stays open with
     what it sent (a `Sniffed`, fed to the reader and the recording first: nothing is lost).
+    ``protocol``: None or ``auto``, a name, or a resolved protocol (only its rate is detected).
 
-    Returns (protocol, baud, sniffed); sniffed is None when nothing needed detecting.
+    Returns (protocol, baud, sniffed): the protocol as given, or the detected one's name;
+    sniffed is None when nothing needed detecting.
     """
     if protocol != AUTO and baud != AUTO:
         return protocol, baud, None
@@ -329,20 +331,24 @@ def open_imu(
     split: dict | None = None,
 ):
     """A `SampleReader` of ``port``: the protocol (or ``auto``, detected on the open port with
-    no byte lost), its ``--option`` entries checked and split, the device set up as ``setup``
-    (``--setup``) asks, the recording created (in parts: ``split``); every failure is a
-    `CliError` with the contract's status. The header keeps the options typed.
-    ``sniffed``: the port a detection already opened (see `detect_source`)."""
+    no byte lost) resolved once and handed down, its ``--option`` entries checked and split,
+    the device set up as ``setup`` (``--setup``) asks, the recording created (in parts:
+    ``split``); every failure is a `CliError` with the contract's status. The header keeps the
+    options typed. ``sniffed``: the port a detection already opened (see `detect_source`)."""
     from orientbridge.cli._options import recorded_options, split_options
-    from orientbridge.protocols import get_protocol
+    from orientbridge.protocols import resolve
     from orientbridge.streaming import SampleReader
 
     option_texts = list(option_texts)
-    if protocol not in (None, AUTO):  # refuse bad options before sniffing or opening
-        split_options(protocol, get_protocol(protocol), option_texts)
+    resolved = None if protocol in (None, AUTO) else resolve(protocol)
+    if resolved is not None:  # refuse bad options before sniffing or opening
+        split_options(resolved, option_texts)
     if sniffed is None:
-        protocol, baud, sniffed = detect_source(port, protocol, baud)
+        protocol, baud, sniffed = detect_source(port, resolved or protocol, baud)
     try:
+        if resolved is None:  # detected: resolved now, once
+            resolved = resolve(protocol)
+        protocol = resolved.name
         setup_errors: tuple[type[Exception], ...] = ()
         if setup is not None:
             from orientbridge.protocols.setups import BadRequest, SetupError
@@ -353,20 +359,19 @@ def open_imu(
             except BadRequest as exc:
                 raise CliError(f"--setup: {exc}") from None
             setup_errors = (SetupError,)
-        cls = get_protocol(protocol)
-        parser_options, driver_options = split_options(protocol, cls, option_texts)
+        parser_options, driver_options = split_options(resolved, option_texts)
         # a raw .bin keeps received bytes only; some devices' replies mean nothing without requests
-        if record and Path(record).suffix.lower() == ".bin" and hasattr(cls, "feed_tx"):
+        if record and Path(record).suffix.lower() == ".bin" and resolved.polled:
             raise CliError(
                 f"cannot record {protocol} to {record!r}: a raw file keeps only the received "
                 f"bytes, and {protocol} replies cannot be decoded without the requests; "
                 f"name it {Path(record).stem}.oblog (both directions)"
             )
-        extra = recorded_options(protocol, option_texts) if option_texts else {}
+        extra = recorded_options(resolved, option_texts) if option_texts else {}
         try:
             return SampleReader(
                 port,
-                protocol,
+                resolved,
                 baud,
                 record=record,
                 driver_options=driver_options,

@@ -128,13 +128,16 @@ def log_start_wall_ns(path: str) -> int | None:
         return None
 
 
-def resolve_protocol(files: str | list[str], protocol: str | None) -> str:
+def resolve_protocol(files: str | list[str], protocol: str | None):
     """The protocol of the log ``files`` (as replay chooses it: given, auto, or the header's),
-    with the files' own problems named first (see `open_source_log`)."""
+    resolved once (`orientbridge.protocols.resolve`) to be handed down, with the files' own
+    problems named first (see `open_source_log`)."""
+    from orientbridge.protocols import resolve
+
     files = [files] if isinstance(files, str) else files
     log = open_source_log(files)
     try:
-        return log_protocol(log, files[0], protocol)
+        return resolve(log_protocol(log, files[0], protocol))
     finally:
         log.close()
 

@@ -33,7 +33,7 @@ from orientbridge.cli._options import (
 from orientbridge.cli.common import CliError
 from orientbridge.export.chunks import LogChunks
 from orientbridge.logs import RX, TX
-from orientbridge.protocols import get_parser, get_protocol
+from orientbridge.protocols import resolve
 
 #: Files at least this big get a progress bar (when stderr is a terminal).
 PROGRESS_MIN_BYTES = 1 << 20
@@ -97,14 +97,14 @@ def run(args) -> int:
     files = take_files(args)
     log = open_source_log(files)
     try:
-        protocol = log_protocol(log, args.file, protocol)
-        cls = get_protocol(protocol)
+        resolved = resolve(log_protocol(log, args.file, protocol))  # once, handed down
+        protocol = resolved.name
         given = args.option or _recorded_parser_options(log, protocol)
-        options, _ = split_options(protocol, cls, given, drivers=False)
+        options, _ = split_options(resolved, given, drivers=False)
     except CliError:
         log.close()
         raise
-    parser = get_parser(protocol, **options)
+    parser = resolved.parser(**options)
     try:
         start_ns, stop_ns = window(args, log.header.start_wall_ns)
     except CliError:
@@ -119,7 +119,7 @@ def run(args) -> int:
     out = None if chunked else open_output(args, title, lambda: stats, flush_every)
     try:
         if chunked:  # at once, in bounded chunks, written from arrays
-            chunks = LogChunks(args.file, protocol, options=options, reader=log,
+            chunks = LogChunks(args.file, resolved, options=options, reader=log,
                                start_ns=start_ns, stop_ns=stop_ns,
                                progress=lambda done, _total: progress.update(done))  # fmt: skip
             stats, parser = chunks.stats, chunks.parser  # the counters and advice come from it

@@ -19,7 +19,7 @@ from orientbridge.export.chunks import Chunk, LogChunks
 from orientbridge.export.decode import DecodedLog, decode_log
 from orientbridge.export.writer import FOLDER_WRITERS, WRITERS, WriteOptions, writer_class
 from orientbridge.logs import LogDamage
-from orientbridge.protocols import ParserStats
+from orientbridge.protocols import ParserStats, ResolvedProtocol
 
 __all__ = [
     "FORMATS",
@@ -68,7 +68,7 @@ def format_for(path: str | os.PathLike, fmt: str | None = None) -> str:
 def export_log(
     path: str | os.PathLike,
     out: str | os.PathLike,
-    protocol: str | None = None,
+    protocol: str | ResolvedProtocol | None = None,
     *,
     euler_seq: str = "ZYX",
     parent_frame: str = "world",

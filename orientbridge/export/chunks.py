@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orientbridge.logs import RX, TX, LogReader, Record, open_log
-from orientbridge.protocols import ParserStats, Sample, get_parser, get_protocol
+from orientbridge.protocols import ParserStats, ResolvedProtocol, Sample, resolve
 from orientbridge.protocols.batch import ChunkDecoder, SampleBatch
 
 __all__ = ["CHUNK_BYTES", "Chunk", "ErrorEvent", "LogChunks", "samples_to_batch"]
@@ -96,8 +96,9 @@ class Chunk:
 
 
 class LogChunks:
-    """The log at ``path`` decoded with ``protocol`` (default: the one its header names), in
-    chunks of about ``chunk_bytes`` received bytes (see the module docstring).
+    """The log at ``path`` decoded with ``protocol`` (a `ResolvedProtocol` or a name; default:
+    the one its header names), in chunks of about ``chunk_bytes`` received bytes (see the module
+    docstring). ``self.protocol`` is its name, ``self.resolved`` the resolved protocol.
 
     ``options``: parser options (they need the streaming parser); ``batch=False`` forces the
     streaming parser (per-record error events, as plots want); ``keep_records`` hands over
@@ -110,7 +111,7 @@ class LogChunks:
     def __init__(
         self,
         path: str | os.PathLike,
-        protocol: str | None = None,
+        protocol: str | ResolvedProtocol | None = None,
         *,
         options: dict | None = None,
         batch: bool = True,
@@ -124,15 +125,21 @@ class LogChunks:
         self.path = os.fspath(path)
         self.log = reader if reader is not None else open_log(path)
         self.header = self.log.header
-        self.protocol = protocol or self.header.protocol
-        if self.protocol is None:
+        protocol = protocol or self.header.protocol
+        if protocol is None:
             self.log.close()
             raise ValueError(
                 f"{path} does not say which protocol it holds; type --protocol NAME or "
                 "--protocol auto"
             )
-        cls = get_protocol(self.protocol)
-        self.parser = get_parser(self.protocol, **(options or {}))
+        try:
+            self.resolved = resolve(protocol)
+        except ValueError:
+            self.log.close()
+            raise
+        self.protocol = self.resolved.name
+        cls = self.resolved.parser_class
+        self.parser = self.resolved.parser(**(options or {}))
         self.baud = int(self.header.baud or cls.default_baud)
         self.timed = self.log.timed
         decode_batch = getattr(cls, "decode_batch", None)

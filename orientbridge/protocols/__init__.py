@@ -13,8 +13,19 @@ import pkgutil
 from importlib.metadata import entry_points
 
 from orientbridge.protocols.base import Parser, ParserStats, Sample
+from orientbridge.protocols.resolved import ResolvedProtocol
 
-__all__ = ["Parser", "ParserStats", "Sample", "get_parser", "get_protocol", "names", "register"]
+__all__ = [
+    "Parser",
+    "ParserStats",
+    "ResolvedProtocol",
+    "Sample",
+    "get_parser",
+    "get_protocol",
+    "names",
+    "register",
+    "resolve",
+]
 
 ENTRY_POINT_GROUP = "orientbridge.protocols"
 _REGISTRY: dict[str, type[Parser]] = {}
@@ -67,6 +78,14 @@ def get_protocol(name: str) -> type[Parser]:
         ) from None
 
 
-def get_parser(name: str, **options) -> Parser:
+def get_parser(name: str | ResolvedProtocol, **options) -> Parser:
     """A new parser for protocol ``name``, configured by keyword ``options``."""
-    return get_protocol(name)(**options)
+    return resolve(name).parser(**options)
+
+
+def resolve(protocol: str | ResolvedProtocol) -> ResolvedProtocol:
+    """The `ResolvedProtocol` of a protocol name (looked up once: what the command line hands
+    down); a resolved protocol is returned as it is. ValueError lists the known names."""
+    if isinstance(protocol, ResolvedProtocol):
+        return protocol
+    return ResolvedProtocol.of(get_protocol(protocol))

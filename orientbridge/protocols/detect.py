@@ -24,7 +24,10 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from orientbridge.protocols import get_parser, get_protocol, names
+from orientbridge.protocols import ResolvedProtocol, names, resolve
+
+#: candidates: protocol names or resolved protocols (`orientbridge.protocols.resolve`)
+Protocols = Iterable[str | ResolvedProtocol]
 
 #: Baud rates tried by ``--baud auto``, fastest last (most hobby boards default to 115200).
 COMMON_BAUD_RATES = (115200, 9600, 38400, 57600, 230400, 460800, 921600)
@@ -95,30 +98,39 @@ class Detection:
         return text
 
 
-def score(data: bytes, protocol: str) -> Candidate:
+def score(data: bytes, protocol: str | ResolvedProtocol) -> Candidate:
     """Feed ``data`` to a fresh parser of ``protocol`` and measure how well it fits."""
-    parser = get_parser(protocol)
+    resolved = resolve(protocol)
+    parser = resolved.parser()
     samples = parser.feed(bytes(data), t_ns=0)
     stats = parser.stats
     skipped = min(stats.skipped_bytes, len(data)) / len(data) if data else 1.0
-    return Candidate(protocol, stats.frames, stats.checksum_errors, len(samples), skipped)
+    return Candidate(resolved.name, stats.frames, stats.checksum_errors, len(samples), skipped)
 
 
 def sniffable() -> list[str]:
     """The registered protocols whose devices send unasked: the default candidates."""
-    return [name for name in names() if not hasattr(get_protocol(name), "feed_tx")]
+    return [r.name for r in _sniffable()]
 
 
-def rank(data: bytes, protocols: Iterable[str] | None = None) -> list[Candidate]:
+def _sniffable() -> list[ResolvedProtocol]:
+    return [r for r in map(resolve, names()) if not r.polled]
+
+
+def _chosen(protocols: Protocols | None) -> list[ResolvedProtocol]:
+    """The candidates, each resolved once (all that send unasked when None)."""
+    return [resolve(p) for p in protocols] if protocols is not None else _sniffable()
+
+
+def rank(data: bytes, protocols: Protocols | None = None) -> list[Candidate]:
     """Every candidate protocol scored on ``data``, best first (ties broken by name)."""
-    chosen = list(protocols) if protocols is not None else sniffable()
-    scored = [score(data, name) for name in chosen]
+    scored = [score(data, resolved) for resolved in _chosen(protocols)]
     return sorted(scored, key=lambda c: (-c.confidence, -c.valid_frames, c.protocol))
 
 
 def detect(
     data: bytes,
-    protocols: Iterable[str] | None = None,
+    protocols: Protocols | None = None,
     *,
     min_confidence: float = 0.4,
     tie_margin: float = 0.05,
@@ -228,10 +240,10 @@ def _sure(data: bytes, protocols) -> bool:
         return False
 
 
-def _sweep_rates(chosen: list[str], baudrate: int | None) -> tuple[int, ...]:
+def _sweep_rates(chosen: list[ResolvedProtocol], baudrate: int | None) -> tuple[int, ...]:
     if baudrate is not None:
         return (baudrate,)
-    device_rates = {r for name in chosen for r in get_protocol(name).baud_rates}
+    device_rates = {rate for resolved in chosen for rate in resolved.baud_rates}
     return tuple(r for r in COMMON_BAUD_RATES if r in device_rates) + tuple(
         sorted(device_rates - set(COMMON_BAUD_RATES))
     )
@@ -242,7 +254,7 @@ def detect_port(
     baudrate: int | None = None,
     *,
     seconds: float = 1.0,
-    protocols: Iterable[str] | None = None,
+    protocols: Protocols | None = None,
 ) -> tuple[Detection, bytes]:
     """Sniff ``url`` (at ``baudrate``, or each common rate when None) and detect its protocol.
 
@@ -259,7 +271,7 @@ def detect_open(
     baudrate: int | None = None,
     *,
     seconds: float = 1.0,
-    protocols: Iterable[str] | None = None,
+    protocols: Protocols | None = None,
     open_port=None,
 ) -> tuple[Detection, Sniffed]:
     """Detect the protocol of ``url`` as `detect_port` does, leaving the port open at the
@@ -273,7 +285,7 @@ def detect_open(
         def open_port(u, rate):
             return _open(u, baudrate=rate, timeout=0.05)
 
-    chosen = list(protocols) if protocols is not None else sniffable()
+    chosen = _chosen(protocols)
     rates = _sweep_rates(chosen, baudrate)
     best: tuple[Detection, Sniffed] | None = None
     errors = []

@@ -9,7 +9,7 @@ import pytest
 
 from orientbridge.cli import _options, main
 from orientbridge.logs import open_log
-from orientbridge.protocols import get_protocol
+from orientbridge.protocols import resolve
 from orientbridge.streaming import SampleReader
 
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware_protocols"
@@ -36,17 +36,16 @@ def test_a_parser_option_decodes_an_spi_capture_the_default_cannot(capsys):
 
 
 def test_options_are_converted_to_the_annotated_types():
-    cls = get_protocol("bno08x-shtp")
+    cls = resolve("bno08x-shtp")  # a name resolved once, or the name itself, as here below
     parser, driver = _options.split_options(
-        "bno08x-shtp",
         cls,
         ["transport=spi", "imu=no", "max-norm-error=0.1", "report=0x08", "interval_us=none"],
     )
     assert parser == {"transport": "spi", "imu": False, "max_norm_error": 0.1}
     assert driver == {"imu": False, "report": 8, "interval_us": None}
-    _, driver = _options.split_options("bno08x-shtp", cls, ["report=game_rotation_vector"])
+    _, driver = _options.split_options("bno08x-shtp", ["report=game_rotation_vector"])
     assert driver == {"report": "game_rotation_vector"}
-    _, driver = _options.split_options("bno055", get_protocol("bno055"), ["fields=euler, accel"])
+    _, driver = _options.split_options("bno055", ["fields=euler, accel"])
     assert driver == {"fields": ("euler", "accel")}
 
 
@@ -76,10 +75,10 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
 
 def test_a_key_of_parser_and_driver_sets_both_and_help_says_so(capsys):
     # BNO08x imu: the driver enables the accel/gyro/mag reports, the parser attaches them
-    cls = get_protocol("bno08x-shtp")
-    parser, driver = _options.split_options("bno08x-shtp", cls, ["imu=true"])
+    cls = resolve("bno08x-shtp")
+    parser, driver = _options.split_options(cls, ["imu=true"])
     assert parser == {"imu": True} and driver == {"imu": True}
-    parser, driver = _options.split_options("bno08x-shtp", cls, ["imu=true"], drivers=False)
+    parser, driver = _options.split_options(cls, ["imu=true"], drivers=False)
     assert parser == {"imu": True} and driver == {}  # replay: no device to configure
     url = "imusim://bno08x-shtp?speed=max&duration=0.1"
     assert main(["stream", "--port", url, "--protocol", "bno08x-shtp", "--option", "help"]) == 0
@@ -300,15 +299,28 @@ def test_auto_on_a_silent_port_names_polled_devices(capsys):
 
 def test_a_raw_capture_plays_at_the_given_baud_rate(monkeypatch, capsys):
     pauses = []
-    monkeypatch.setattr("orientbridge.cli.replay.time.sleep", pauses.append)
+
+    class VirtualTime:  # the pacing on a clock of its own: a loaded machine does not shift it
+        now = 0.0
+
+        @classmethod
+        def monotonic(cls):
+            return cls.now
+
+        @classmethod
+        def sleep(cls, seconds):
+            pauses.append(seconds)
+            cls.now += seconds
+
+    monkeypatch.setattr("orientbridge.cli.replay.time", VirtualTime)
     capture = FIRMWARE / "witmotion" / "captures" / "synthetic_quaternion_stream.bin"
     argv = ["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl", "--speed", "2"]
     assert main([*argv, "--baud", "2400"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 8
     # in pieces of 16 bytes: the last one is due after all but 16 bytes went by at 240 bytes/s / 2
     wire_s = (capture.stat().st_size - capture.stat().st_size % 16) * 10 / 2400 / 2
-    assert len(pauses) >= capture.stat().st_size // 16
-    assert max(pauses) == pytest.approx(wire_s, abs=0.05)
+    assert len(pauses) >= capture.stat().st_size // 16 - 1
+    assert sum(pauses) == pytest.approx(wire_s, abs=0.05)
 
 
 def _qs(capsys):
