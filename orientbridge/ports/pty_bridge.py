@@ -4,7 +4,8 @@ Drivers such as rsl-comm-py, vectornav-vn200, witmotion or pymavlink call
 ``serial.Serial("/dev/ttyUSB0")`` themselves; given the path of a `PtyBridge` they run unchanged
 against any orientbridge port (``imusim://``, ``replay://``). The bridge copies what the program
 writes to the port and what the port sends to the program, in a thread. A pty has no baud rate:
-the port's own pacing (``imusim://`` in real time) is what the program sees.
+the port's own pacing (``imusim://`` in real time) is what the program sees, and a simulated
+device is talked to at the baud rate it is at (a factory WitMotion's 9600, also after a move).
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ class PtyBridge:
                 self.link.unlink()
             self.link.symlink_to(self.slave_name)
             self.path = str(self.link)
+        device = getattr(self.port, "device", None)
+        if hasattr(device, "baud_at"):
+            device.baud_at(0.0)  # its baud rate at power-on takes hold
+        self._follow_baud()
         self._thread = threading.Thread(target=self._serve, name="pty-bridge", daemon=True)
         self._thread.start()
         return self.path
@@ -83,6 +88,12 @@ class PtyBridge:
     def __exit__(self, *exc) -> None:
         self.stop()
 
+    def _follow_baud(self) -> None:
+        """Talk to a simulated device (``port.device``) at the baud rate it is at."""
+        baud = getattr(getattr(self.port, "device", None), "baud", None)
+        if baud and getattr(self.port, "baudrate", baud) != baud:
+            self.port.baudrate = baud
+
     def _serve(self) -> None:
         port, master = self.port, self._master
         try:
@@ -92,6 +103,7 @@ class PtyBridge:
                     data = os.read(master, 4096)
                     if data:
                         port.write(data)
+                self._follow_baud()
                 waiting = port.in_waiting
                 if waiting:
                     out = port.read(waiting)

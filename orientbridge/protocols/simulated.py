@@ -66,7 +66,8 @@ class SimulatedDevice:
     (``name``: the parser's registry name).
 
     ``rate`` is the rate the URL asked for (Hz; a family's `power_on` decides what it means,
-    e.g. its factory rate when the URL does not say); ``options`` are the URL options left after
+    e.g. its factory rate when the URL does not say: ``rate_given`` is False then, and ``rate``
+    the port's default); ``options`` are the URL options left after
     the host's own, from which `configure` pops its `url_options`. ``garbage`` is the
     probability that 1 to 8 random bytes precede a stream frame (seeded by ``seed``).
     """
@@ -84,12 +85,14 @@ class SimulatedDevice:
         truth: Truth | None = None,
         *,
         rate: float = 100.0,
+        rate_given: bool = True,
         options: dict[str, str] | None = None,
         garbage: float = 0.0,
         seed: int = 0,
     ) -> None:
         self.truth = truth
         self.rate = float(rate)
+        self.rate_given = rate_given
         self.garbage = garbage
         self._rng = np.random.default_rng(seed)
         #: the device's baud rate, or None: it hears the host at any rate (see `baud_at`)

@@ -109,26 +109,23 @@ def test_simulate_imu_refuses_what_is_not_an_imu(tmp_path):
 
 
 def test_witmotion_driver_reads_the_attitude():
-    """The witmotion PyPI driver (`witmotion.IMU`) parses what ``imusim://witmotion`` sends: its
-    quaternion (0x59, int16/32768) or angles (0x53, int16/32768 * 180 deg), whichever the
-    simulated unit streams, match the motion within that rounding."""
+    """The witmotion PyPI driver (`witmotion.IMU`) reads what ``imusim://witmotion`` sends: a
+    factory-fresh unit's angle packets (0x53, int16/32768 * 180 deg) match the motion within
+    that rounding, and there is no quaternion (0x59 is off until the host switches it on)."""
     witmotion = pytest.importorskip("witmotion")
     port, bridge = _served("imusim://witmotion?rate=20&motion=still")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)
         deadline = time.monotonic() + 5
-        quat = angle = None
-        while time.monotonic() < deadline and quat is None and angle is None:
+        angle = None
+        while time.monotonic() < deadline and angle is None:
             time.sleep(0.05)
-            quat, angle = imu.get_quaternion(), imu.get_angle()
-            quat = None if quat is None or None in quat else quat
+            angle = imu.get_angle()
             angle = None if angle is None or None in angle else angle
+        quat = imu.get_quaternion()
         imu.close()
-        assert quat is not None or angle is not None
-        if quat is not None:
-            assert math.degrees(quat_angle(quat, port.sim.motion.q(0.0))) < 0.01
-        if angle is not None:
-            assert angle == pytest.approx((0.0, 0.0, 0.0), abs=0.01)  # still and level
+        assert angle == pytest.approx((0.0, 0.0, 0.0), abs=0.01)  # still and level
+        assert quat is None or None in quat
     finally:
         bridge.stop()
         port.close()

@@ -2,7 +2,9 @@
 
 The manifest (``golden/manifest.json``) was written by the whole-log decoders that came before
 streaming (``python -m tests.logs.golden_logs`` regenerates it from the code of the day); the
-streaming commands must give the same bytes. Inputs are made here, never committed: simulated
+streaming commands must give the same bytes (the two witmotion synthetic logs' digests were
+written again from the streaming commands when the simulated WitMotion became a factory-fresh
+unit, with angle packets instead of quaternions). Inputs are made here, never committed: simulated
 devices written with `orientbridge.imusim.synth_log` (garbage between frames, records cut
 anywhere, host writes, notes, one corrupt record) and the protocols' committed captures.
 """

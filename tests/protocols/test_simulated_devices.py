@@ -64,8 +64,11 @@ STREAMING = sorted(set(FAMILY_DEVICES) - {"bno08x-shtp", "mavlink"})
 
 @pytest.mark.parametrize("name", STREAMING)
 def test_the_port_hosts_the_device_and_sends_its_stream(name):
-    expected = SimulatedImu(name).samples(0, 21)  # the port's defaults: 100 Hz, spin_z, seed 0
-    port = open_port(f"imusim://{name}?speed=max&duration=0.2")
+    # the port's defaults (100 Hz, spin_z, seed 0); a WitMotion streams at its factory 10 Hz
+    rate = 10.0 if name == "witmotion" else 100.0
+    expected = SimulatedImu(name, rate=rate).samples(0, round(0.2 * rate) + 1)
+    baud = protocols.get_protocol(name).default_baud  # a WitMotion is heard at 9600 only
+    port = open_port(f"imusim://{name}?speed=max&duration=0.2", baudrate=baud)
     try:
         assert type(port.device) is _device_class(name)
         data = b"".join(port.device.encode(s) for s in expected)

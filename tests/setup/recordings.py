@@ -39,7 +39,7 @@ CASES = {
         {"baud": 921600, "rate": 400, "save": True},
     ),
     "witmotion-factory-quaternion": (
-        "imusim://witmotion?speed=max&factory=1",
+        "imusim://witmotion?speed=max",
         "witmotion",
         {"rate": 100, "outputs": "quaternion,accel,time", "baud": 115200, "query": True},
     ),

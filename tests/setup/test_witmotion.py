@@ -4,6 +4,7 @@ set-up reads the registers back and watches the stream change; a locked or deaf 
 out by the stream."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,15 @@ import pytest
 from orientbridge.cli import main
 from orientbridge.ports import open_port
 from orientbridge.protocols import get_parser
-from orientbridge.protocols.setups import BaudNotHeard, DeviceRefused, Link, NoAnswer, SetupRequest
+from orientbridge.protocols.setups import (
+    BaudNotHeard,
+    DeviceRefused,
+    Link,
+    NoAnswer,
+    SetupReport,
+    SetupRequest,
+)
+from orientbridge.protocols.witmotion.parser import QUAT
 from orientbridge.protocols.witmotion.registers import (
     RRATE,
     RSW,
@@ -20,11 +29,11 @@ from orientbridge.protocols.witmotion.registers import (
     unlock,
     write,
 )
-from orientbridge.protocols.witmotion.setup import outputs_of, rsw_of
+from orientbridge.protocols.witmotion.setup import WitMotionSetup, outputs_of, rsw_of
 from orientbridge.protocols.witmotion.sim import packet
 from orientbridge.setup import run_setup, setup
 
-URL = "imusim://witmotion?speed=max&factory=1"  # angles at 10 Hz, no quaternion, 9600 baud
+URL = "imusim://witmotion?speed=max"  # as from the factory: angles at 10 Hz, 9600 baud
 
 
 def h(text: str) -> bytes:
@@ -43,6 +52,80 @@ def test_the_commands_are_the_protocol_documents_ones():
     assert reply == h("55 5F 1E 00 06 00 02 00 00 00 DA")
     assert read_reply(b"\x55\x51" + reply) == (0x1E, 6, 2, 0)
     assert outputs_of(0x1E) == ("euler", "accel", "gyro", "mag", "temp")
+
+
+CAPTURE = Path(__file__).parents[2] / "firmware_protocols" / "witmotion" / "captures"
+
+
+def _types(data: bytes) -> list[int]:
+    """The packet types in ``data`` (whole packets with good sums, from its first 0x55)."""
+    out, i = [], data.find(b"\x55")
+    while i >= 0 and i + 11 <= len(data):
+        assert sum(data[i : i + 10]) & 0xFF == data[i + 10]
+        out.append(data[i + 1])
+        i += 11
+    return out
+
+
+def _drain(device, until: float) -> list[tuple[float, bytes]]:
+    out = []
+    while device.next_time() is not None and device.next_time() <= until:
+        out.append(device.pop())
+    return out
+
+
+def test_imusim_witmotion_is_a_factory_fresh_unit():
+    """As it ships (WT901 / HWT905-TTL datasheets: RSW 0x001E, 10 Hz, 9600 baud): accel, gyro,
+    angle and mag packets each cycle, in the order a real HWT905-TTL sends them, no 0x59
+    quaternion until the host unlocks and writes RSW; stored only by a save."""
+    port = open_port("imusim://witmotion?speed=max", baudrate=9600)
+    try:
+        device = port.device
+        assert device.stream_rates() == {"data": 10.0} and device.baud_at(0.0) == 9600
+        assert (device.registers[RSW], device.registers[RRATE]) == (0x001E, 0x06)
+    finally:
+        port.close()
+    real = _types((CAPTURE / "hwt905_4frames.bin").read_bytes())
+    assert real == [0x51, 0x52, 0x53, 0x54]
+    cycles = _drain(device, 0.95)
+    assert [t for t, _ in cycles] == pytest.approx([k / 10 for k in range(10)])
+    assert all(_types(frame) == real for _, frame in cycles)
+    samples = get_parser("witmotion").feed(b"".join(f for _, f in cycles), t_ns=0)
+    assert len(samples) == 10 and all(s.euler_seq == "ZYX" for s in samples)  # from 0x53
+    # the quaternion bit without an unlock: dropped, as a real unit drops it
+    device.write(write(RSW, 0x021E), now=1.0)
+    assert all(QUAT not in _types(f) for _, f in _drain(device, 1.95))
+    # unlock, then FF AA 02 1E 02: the 0x59 packet rides last in each cycle, in RAM only
+    device.write(unlock() + h("FF AA 02 1E 02"), now=2.0)
+    after = _drain(device, 2.95)
+    assert all(_types(f) == [*real, QUAT] for _, f in after)
+    assert device.flash[RSW] == 0x001E and device.nvm_writes == 0
+    device.write(write(0x00, 0), now=3.0)  # save (within the unlock's 10 s)
+    assert device.flash[RSW] == 0x021E and device.nvm_writes == 1
+
+
+def test_a_port_at_another_baud_hears_no_packets():
+    port = open_port("imusim://witmotion?speed=max&duration=1", baudrate=115200)
+    try:
+        assert get_parser("witmotion").feed(port.read(400), t_ns=0) == []
+    finally:
+        port.close()
+
+
+def test_orientbridge_setup_turns_the_quaternion_on_and_saves_it(capsys):
+    argv = ["setup", "--port", URL, "--protocol", "witmotion"]
+    outputs = "quaternion,accel,gyro,mag"
+    assert main([*argv, "--outputs", outputs, "--save"]) == 0
+    assert "saved" in capsys.readouterr().err
+    port, link = _link()
+    report = run_setup(
+        link, "witmotion", SetupRequest(outputs=tuple(outputs.split(",")), save=True)
+    )
+    device = port.device
+    assert report.outputs == ("quaternion", "accel", "gyro", "mag", "temp") and report.saved
+    assert device.registers[RSW] == device.flash[RSW] == 0x0216 and device.nvm_writes == 1
+    samples = [s for _, s in link.watch(0.5)]
+    assert samples and all(s.euler is None and s.mag is not None for s in samples)  # 0x59 only
 
 
 def _link(url=URL, baud=9600, **kwargs):
@@ -134,3 +217,19 @@ def test_a_baud_the_adapter_cannot_hear_is_put_back(monkeypatch):
     with pytest.raises(BaudNotHeard, match="neither at 230400 nor at 9600"):
         run_setup(link, "witmotion", SetupRequest(baud=230400))
     assert port.baudrate == 9600
+
+
+def test_with_angle_and_quaternion_packets_on_the_rate_is_counted_on_the_quaternions():
+    # two samples per cycle (0x53 and 0x59), which a real port may read apart: the set-up
+    # watches the quaternion ones, one per cycle
+    _port, link = _link()
+    family = WitMotionSetup(link)
+    request = SetupRequest(rate=50, outputs=("quaternion", "euler"))
+    family.apply(request, SetupReport("witmotion", request))
+    select = family.stream_filter()
+    seen = [s for _, s in link.watch(0.5)]
+    kept = [s for s in seen if select(s)]
+    assert kept and len(seen) == 2 * len(kept) and all(s.euler is None for s in kept)
+    factory = WitMotionSetup(_link()[1])
+    factory.apply(SetupRequest(rate=20), SetupReport("witmotion", SetupRequest(rate=20)))
+    assert factory.stream_filter() is None  # angles only: every sample counts

@@ -6,9 +6,10 @@ URL grammar::
                      [&noise=DEG][&garbage=P][&speed=1.0|max][&duration=S][&eof=idle|gone]
 
 - ``PROTOCOL``: a registered protocol whose parser class has ``encode_sample``.
-- ``rate``: samples per second of simulated time; ``motion``: one of
-  `orientbridge.imusim.motions` (still, spin_z, nod, sweep, figure8, zenith-pass, tumble, boat),
-  with optional ``period`` (s), ``amplitude`` (degrees) and ``seed``.
+- ``rate``: samples per second of simulated time (default 100; a device with a documented
+  factory rate, e.g. a WitMotion's 10 Hz, streams at that when the URL does not say);
+  ``motion``: one of `orientbridge.imusim.motions` (still, spin_z, nod, sweep, figure8,
+  zenith-pass, tumble, boat), with optional ``period`` (s), ``amplitude`` (degrees) and ``seed``.
 - ``noise``: orientation noise, degrees (1 sigma); ``garbage``: probability of random bytes
   before a frame.
 - ``speed``: real-time factor (default 1: paced like the device), ``max``: as fast as read.
@@ -62,6 +63,7 @@ class Serial(TimedVirtualPort):
     def _configure(self, url: str) -> None:
         protocol, options = split_url(url, "imusim", GRAMMAR)
         protocol = protocol.strip("/")
+        rate_given = "rate" in options  # else a device may stream at its factory rate
         rate = option_float(options, "rate", 100.0)
         motion = options.pop("motion", "spin_z")
         period = option_float(options, "period", None)
@@ -85,6 +87,7 @@ class Serial(TimedVirtualPort):
                 self.sim.parser_class,
                 self.sim.samples_at,
                 rate=rate,
+                rate_given=rate_given,
                 options=options,
                 garbage=garbage,
                 seed=seed,

@@ -74,9 +74,21 @@ class WitMotionSetup(DeviceSetup):
     timeout = 0.2
     retries = 2
 
+    def __init__(self, link) -> None:
+        super().__init__(link)
+        self._rsw: int | None = None  # what the unit sends after `apply`, when known
+
     @classmethod
     def nearest_rate(cls, hz: float) -> float:
         return float(nearest(hz, RATE_CODES))
+
+    def stream_filter(self):
+        """With both the angle (0x53) and the quaternion (0x59) packet on, a cycle gives two
+        samples, which a real port may read apart: count the quaternion ones only."""
+        both = 1 << RSW_BITS["euler"] | 1 << RSW_BITS["quaternion"]
+        if self._rsw is not None and self._rsw & both == both:
+            return lambda sample: sample.euler is None
+        return None
 
     def read(self, register: int) -> tuple[int, int, int, int] | None:
         """Four registers from ``register`` (None when the unit does not answer reads)."""
@@ -107,10 +119,13 @@ class WitMotionSetup(DeviceSetup):
         if after is not None:
             self._check(after, rsw, request.rate)
             rsw_now = after[0]
+        self._rsw = rsw_now
         if request.rate is not None:
             since = self.link.now()
             self.link.round_trips += 1  # the stream is the answer
-            seen = self.link.confirm_rate(request.rate, since, timeout=max(2.0, 8 / request.rate))
+            seen = self.link.confirm_rate(
+                request.rate, since, timeout=max(2.0, 8 / request.rate), select=self.stream_filter()
+            )
             if seen is None:
                 raise DeviceRefused(
                     f"witmotion: the stream did not change to {format_rate(request.rate)} (these "

@@ -1,15 +1,16 @@
-"""The simulated WitMotion (WT901, JY901, ...): the 0x55 packets it sends for a sample, written from
-the vendor's protocol manual.
+"""The simulated WitMotion (WT901, JY901, HWT905, ...): the 0x55 packets it sends for a sample,
+written from the vendor's protocol manual, and the register commands it takes.
 
-`SimulatedWitMotion` is the device ``imusim://witmotion`` hosts; `encode_sample` (accel, gyro, mag
-and quaternion packets) and `encode_angles` (the angle packet) are its packets as functions,
-`packet` builds any one.
+`SimulatedWitMotion` is the device ``imusim://witmotion`` hosts: a unit as it leaves the
+factory (accel, gyro, angle and magnetometer packets at 10 Hz, no quaternion packet, 9600 baud)
+until the host sets it up. `encode_sample` is that factory output as a function,
+`encode_quaternion`, `encode_angles` and the others are the packets one by one, `packet` builds
+any one.
 """
 
 from __future__ import annotations
 
 import struct
-from typing import ClassVar
 
 from orientbridge.protocols.base import Sample
 from orientbridge.protocols.conversions import clamp_i16, quat_to_zyx
@@ -52,6 +53,7 @@ __all__ = [
     "encode_angles",
     "encode_gyro",
     "encode_mag",
+    "encode_packets",
     "encode_quaternion",
     "encode_sample",
     "encode_time",
@@ -64,39 +66,32 @@ _WORDS = struct.Struct("<hhhh")
 #: Seconds from a read to its 0x5F reply (not documented; a guess), and the unlock window
 REPLY_DELAY = 0.001
 UNLOCK_S = 10.0
-#: the vendor's factory state (HWT905-TTL datasheet): accel, gyro, angle, mag at 10 Hz, 9600 baud
+#: the vendor's factory state (WT901 datasheet v20-0702 p.21, HWT905-TTL datasheet v20-0707
+#: p.18-19): RSW 0x001E = accel, gyro, angle, mag packets (no time, no quaternion), RRATE 10 Hz,
+#: 9600 baud; a real HWT905-TTL sends exactly 51 52 53 54 (firmware_protocols/witmotion/captures)
 FACTORY_RSW, FACTORY_RATE, FACTORY_BAUD = 0x001E, 10.0, 9600
-#: what imusim:// sent before the unit answered commands: accel, gyro, mag, quaternion packets
-DEFAULT_RSW = 0x0216
 _ORDER = (TIME, ACCEL, GYRO, ANGLE, MAG, QUAT)  # RSW bits 0-4 and 9 (packet type 0x50 + bit)
 
 
 class SimulatedWitMotion(SimulatedDevice):
-    """A WitMotion unit: it streams the packets its RSW register enables at its RRATE, takes
-    ``FF AA`` register writes (only within 10 s of an unlock; never answered), answers the
-    ``FF AA 27`` register read with a ``55 5F`` packet, and keeps its settings in RAM until a
-    save (``nvm_writes`` counts those). ``factory=1``: the vendor's factory state (no
-    quaternion packet, 10 Hz, 9600 baud); otherwise the URL's rate with accel, gyro, mag and
-    quaternion packets, as ``encode_sample``, heard at any baud rate until a BAUD write (the
-    register says 9600)."""
+    """A WitMotion unit fresh from the factory: it streams the packets its RSW register enables
+    (0x001E: accel, gyro, angle, mag) at its RRATE (10 Hz; the URL's ``rate`` when it gives one)
+    and is heard at 9600 baud only, until the host changes that. It takes ``FF AA`` register
+    writes (only within 10 s of an unlock; never answered), answers the ``FF AA 27`` register
+    read with a ``55 5F`` packet, and keeps its settings in RAM until a save (``nvm_writes``
+    counts those). The quaternion packet (0x59, RSW bit 9) comes once the host unlocks and
+    writes RSW, e.g. ``FF AA 69 88 B5`` then ``FF AA 02 1E 02`` (``orientbridge setup
+    --outputs quaternion,...``); ``FF AA 00 00 00`` stores it."""
 
     name = "witmotion"
-    url_options: ClassVar[dict[str, str]] = {
-        "factory": "1: the vendor's factory state (angles at 10 Hz, no quaternion, 9600 baud)"
-    }
 
     def configure(self, options: dict[str, str]) -> None:
-        factory = options.pop("factory", "0")
-        if factory not in ("0", "1"):
-            raise ValueError(f"factory={factory}: use factory=1, or leave it out")
-        self.factory = factory == "1"
-        if self.factory:
+        if not self.rate_given:
             self.rate = FACTORY_RATE
         near = min(RATE_CODES, key=lambda hz: abs(hz - self.rate))  # the URL's rate may be off-list
-        rate_code = RATE_CODES[near]
         self.registers = {
-            RSW: FACTORY_RSW if self.factory else DEFAULT_RSW,
-            RRATE: rate_code,
+            RSW: FACTORY_RSW,
+            RRATE: RATE_CODES[near],
             BAUD: BAUD_CODES[FACTORY_BAUD],
             0x05: 0,  # AXOFFSET
             VERSION: 0x1234,
@@ -107,19 +102,11 @@ class SimulatedWitMotion(SimulatedDevice):
         self._buf = bytearray()
 
     def power_on(self, now: float) -> None:
-        if self.factory:  # else the unit talks at whatever rate the host opens (until a BAUD write)
-            self.set_baud(BAUD_OF_CODE[self.registers[BAUD]], now)
+        self.set_baud(BAUD_OF_CODE[self.registers[BAUD]], now)
         self.set_stream("data", self.rate, now, self.encode, first=now)
 
     def encode(self, sample: Sample) -> bytes:
-        rsw = self.registers[RSW]
-        if rsw == DEFAULT_RSW:
-            return encode_sample(sample)
-        out = b""
-        for kind in _ORDER:
-            if rsw >> (kind - TIME) & 1:
-                out += _PACKETS[kind](sample)
-        return out
+        return encode_packets(sample, self.registers[RSW])
 
     def receive(self, data: bytes, now: float) -> None:
         self._buf += data
@@ -216,11 +203,16 @@ def encode_time(sample: Sample) -> bytes:
     return packet(TIME, struct.unpack("<4h", data))
 
 
+def encode_packets(sample: Sample, rsw: int) -> bytes:
+    """The packets the RSW value ``rsw`` enables for ``sample``, in the unit's order (by type:
+    time, accel, gyro, angle, mag, then quaternion)."""
+    return b"".join(_PACKETS[kind](sample) for kind in _ORDER if rsw >> (kind - TIME) & 1)
+
+
 def encode_sample(sample: Sample) -> bytes:
-    """Device bytes for ``sample``: accel, gyro, mag packets (if present), then quaternion."""
-    return (
-        encode_accel(sample) + encode_gyro(sample) + encode_mag(sample) + encode_quaternion(sample)
-    )
+    """Device bytes for ``sample`` as a factory-fresh unit sends them (RSW 0x001E): accel, gyro,
+    angle, then mag packets (accel, gyro, mag when the sample has them)."""
+    return encode_packets(sample, FACTORY_RSW)
 
 
 def encode_angles(sample: Sample, version: int = 0) -> bytes:

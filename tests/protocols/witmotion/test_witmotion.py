@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 
 from orientbridge.protocols import Sample, get_parser, get_protocol
+from orientbridge.protocols.witmotion.sim import encode_packets
 from tests.protocols import binary_spec_kit as kit
 
 NAME = "witmotion"
@@ -76,16 +77,25 @@ def test_quaternion_stream_carries_latest_sensors_and_time():
 @settings(max_examples=60, deadline=None)
 @given(q=st.tuples(st.floats(-3, 3), st.floats(-1.5, 1.5), st.floats(-3, 3)))
 def test_encode_sample_round_trip(q):
+    # the factory output: accel, gyro, angle, mag packets; the sample comes with the angle
+    # packet, so it carries the magnetometer of the cycle before (as from a real unit)
     q = kit.euler_zyx_quat(*q)
     sample = Sample(
         NAME, q, 0, accel=(0.1, -0.2, 9.8), gyro=(0.5, 0.0, -0.5), mag=(10.0, 20.0, 30.0)
     )
     data = get_protocol(NAME).encode_sample(sample)
     assert len(data) == 44 and all(kit.wit_valid(data[k : k + 11]) for k in range(0, 44, 11))
-    (back,) = get_parser(NAME).feed(data, t_ns=0)
+    assert [data[k + 1] for k in range(0, 44, 11)] == [0x51, 0x52, 0x53, 0x54]
+    first, back = get_parser(NAME).feed(data + data, t_ns=0)
+    assert first.mag is None and back.euler_seq == "ZYX"
     assert kit.same_rotation(back.q, q, tol=1e-8)
     assert back.accel == pytest.approx(sample.accel, abs=0.005)
     assert back.gyro == pytest.approx(sample.gyro, abs=0.001) and back.mag == sample.mag
+    # with the quaternion packet switched on (RSW 0x021E), it rides last, after mag
+    data = encode_packets(sample, 0x021E)
+    angles, quat = get_parser(NAME).feed(data, t_ns=0)
+    assert angles.euler is not None and quat.euler is None and quat.mag == sample.mag
+    assert kit.same_rotation(quat.q, q, tol=1e-8)
 
 
 @settings(max_examples=80, deadline=None)
