@@ -43,6 +43,22 @@ CASES = {
         "witmotion",
         {"rate": 100, "outputs": "quaternion,accel,time", "baud": 115200, "query": True},
     ),
+    "vectornav-rate-outputs-query": (
+        "imusim://vectornav?rate=50&speed=max",
+        "vectornav",
+        {"rate": 200, "outputs": "quaternion,accel,gyro,mag", "query": True},
+    ),
+    "mip-rate-outputs-query": (
+        "imusim://mip?rate=50&speed=max",
+        "mip",
+        {"rate": 200, "outputs": "quaternion,gyro,time", "query": True},
+    ),
+    "bno08x-shtp-rate-query": (
+        "imusim://bno08x-shtp?rate=50&speed=max",
+        "bno08x-shtp",
+        {"rate": 200, "outputs": "quaternion,accel", "query": True},
+    ),
+    "bno055-query": ("imusim://bno055?speed=max", "bno055", {"query": True}),
     "text-rate": ("imusim://text?rate=50&speed=max&sketch=bno08x", "text", {"rate": 200}),
     "mpu6050-dmp-rate": (
         "imusim://mpu6050-dmp?speed=max",
