@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from orientbridge.cli import main
+from orientbridge.logs import RX, TX, create_log
 from orientbridge.ports import open_port
+from orientbridge.ports.urlhandlers.protocol_replay import make_replay_url
 from orientbridge.protocols import get_parser
 from orientbridge.protocols.setups import (
     BadRequest,
@@ -74,6 +76,41 @@ def test_the_real_captures_read_as_acks():
     (error,) = split_frames((XSENS_CAPTURES / "test_handler_override.bin").read_bytes())
     assert (error.mid, error.data) == (0x42, b"\x21")
     assert ERROR_CODES[error.data[0]] == "invalid parameter"
+
+
+def test_the_query_runs_against_an_mti_300s_own_replies(tmp_path):
+    """The query's conversation, replayed with the replies a real MTi-300 (firmware 1.8.2) gave
+    where they were captured (GoToConfigAck, OutputConfiguration, FirmwareRev,
+    GotoMeasurementAck); DeviceID carries the unit's id from its captured InitMTResults, the
+    product code and baud answers are computed from the SPEC."""
+    real = {name: (XSENS_CAPTURES / f"{name}.bin").read_bytes() for name in (
+        "GoToConfigAck", "OutputConfiguration", "FirmwareRev", "GotoMeasurementAck",
+        "InitMTResults")}  # fmt: skip
+    device_id = real["InitMTResults"][4:8]  # 03 70 03 F8
+    conversation = [
+        ("FA FF 30 00 D1", real["GoToConfigAck"]),  # GoToConfig
+        ("FA FF C0 00 41", real["OutputConfiguration"]),  # ReqOutputConfiguration
+        ("FA FF 00 00 01", xbus_frame(0x01, device_id)),  # ReqDID
+        ("FA FF 12 00 EF", real["FirmwareRev"]),  # ReqFWRev
+        ("FA FF 1C 00 E5", xbus_frame(0x1D, b"MTi-300-2A8G4".ljust(20, b"\x00"))),
+        ("FA FF 18 00 E9", h("FA FF 19 01 02 E5")),  # ReqBaudrate: 115200
+        ("FA FF 10 00 F1", real["GotoMeasurementAck"]),  # GoToMeasurement
+    ]
+    path = tmp_path / "mti300.oblog"
+    with create_log(path, protocol="xsens", baud=115200, port="MTi-300") as log:
+        for k, (ask, answer) in enumerate(conversation):
+            log.write(TX, h(ask), k * 2_000_000)
+            log.write(RX, answer, k * 2_000_000 + 1_000_000)
+    port = open_port(make_replay_url(path), baudrate=115200)
+    link = Link(port, get_parser("xsens"), timeout=0.2, retries=0)
+    config = run_setup(link, "xsens", SetupRequest(query=True)).config
+    assert port.stats["tx_mismatches"] == 0 and port.stats["tx_matched"] == len(conversation)
+    assert (config.firmware, config.model, config.baud) == ("1.8.2", "MTi-300-2A8G4", 115200)
+    assert config.details == {
+        "device id": "037003F8",
+        "output configuration": "0x1020 at every packet, 0x1060 at every packet",
+    }
+    assert config.outputs == ("time",) and config.rate is None  # counter + SampleTimeFine only
 
 
 def _link(url=URL, **kwargs):
