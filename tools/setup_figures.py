@@ -16,7 +16,7 @@ import argparse
 
 from orientbridge.ports import virtual
 from orientbridge.ports.virtual import SteppedTime
-from orientbridge.protocols.setups import format_rate
+from orientbridge.protocols.setups import BadRequest, format_rate
 from orientbridge.setup import configurable_protocols, setup
 
 #: URL options a protocol's simulated device needs for the figure (its default otherwise)
@@ -29,6 +29,8 @@ def figure(protocol: str, rate: float) -> tuple[str, str, str, str]:
     try:
         url = f"imusim://{protocol}?rate=50&speed=max{OPTIONS.get(protocol, '')}"
         report = setup(url, protocol, rate=rate)
+    except BadRequest as exc:  # no conversation to time (a polled chip): its reason
+        return protocol, "-", "-", str(exc).split(":")[0] + " (nothing to time)"
     except Exception as exc:  # a family not finished yet: say so in its row
         return protocol, "-", "-", f"{type(exc).__name__}: {exc}"[:70]
     finally:

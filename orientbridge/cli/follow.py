@@ -9,6 +9,7 @@ from orientbridge.cli.setup import (
     add_setup_argument,
     check_setup,
     say_setup,
+    setup_message,
     setup_request,
     setup_status,
 )
@@ -111,7 +112,9 @@ def run(args) -> int:
             say_setup(reader)
         reader.__enter__()
     except SetupError as exc:
-        raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
+        raise CliError(
+            f"--setup: {setup_message(exc, '--imu-baud', auto=False)}", status=setup_status(exc)
+        ) from None
     except (KeyError, ValueError, LookupError) as exc:
         raise CliError(f"--protocol/--imu-port: {exc}") from None
     except OSError as exc:

@@ -98,6 +98,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def setup_message(exc: SetupError, baud_option: str, auto: bool = True) -> str:
+    """The error line of a failed set-up; a device not heard at all gets the option that names
+    its baud rate (``--port-baud`` on setup, ``--baud`` or ``--imu-baud`` on the streaming
+    commands; ``auto``: the option also takes ``auto``)."""
+    if not getattr(exc, "unheard", False):
+        return str(exc)
+    finds = f"; {baud_option} auto finds it" if auto else ""
+    return f"{exc} ({baud_option} N names the rate it talks at{finds})"
+
+
 def setup_status(exc: SetupError) -> int:
     """The exit status of a failed set-up (docs/cli.md)."""
     if isinstance(exc, BadRequest):
@@ -153,7 +163,7 @@ def run(args) -> int:
     except PortUnavailable as exc:
         raise CliError(f"{exc}; {port_hint(args.port)}", status=IMU_SOURCE) from None
     except SetupError as exc:
-        raise CliError(str(exc), status=setup_status(exc)) from None
+        raise CliError(setup_message(exc, "--port-baud"), status=setup_status(exc)) from None
     for note in report.notes:
         say(note)
     if report.config is not None:

@@ -126,9 +126,10 @@ def open_reader(
             **parser_options,
         )
     except SetupError as exc:
-        from orientbridge.cli.setup import setup_status
+        from orientbridge.cli.setup import setup_message, setup_status
 
-        raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
+        message = setup_message(exc, "--baud")
+        raise CliError(f"--setup: {message}", status=setup_status(exc)) from None
     except (OSError, ValueError) as exc:
         if record is not None and getattr(exc, "filename", None) == record:
             raise cannot_record(record, exc) from None

@@ -174,14 +174,16 @@ def _serve(view, duration) -> int:
 
 def _set_up_reader(args):
     """The IMU's reader, the device set up first as ``--setup`` asks."""
-    from orientbridge.cli.setup import say_setup, setup_status
+    from orientbridge.cli.setup import say_setup, setup_message, setup_status
     from orientbridge.protocols.setups import SetupError
     from orientbridge.streaming import SampleReader
 
     try:
         reader = SampleReader(args.port, args.protocol, baudrate=args.baud, setup=args.setup)
     except SetupError as exc:
-        raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
+        raise CliError(
+            f"--setup: {setup_message(exc, '--baud', auto=False)}", status=setup_status(exc)
+        ) from None
     except OSError as exc:
         raise CliError(f"cannot open {args.port}: {exc}", status=4) from None
     say_setup(reader)

@@ -70,7 +70,12 @@ class BadRequest(SetupError, ValueError):
 
 
 class NoAnswer(SetupError):
-    """The device did not answer after the bounded number of tries (the port is left as found)."""
+    """The device did not answer after the bounded number of tries (the port is left as found).
+    ``unheard``: nothing it sent answered a command (another baud rate may be the cause)."""
+
+    def __init__(self, message: str, *, unheard: bool = False) -> None:
+        super().__init__(message)
+        self.unheard = unheard
 
 
 class DeviceRefused(SetupError):
@@ -356,7 +361,8 @@ class Link:
         tries = 1 + retries
         raise NoAnswer(
             f"no answer to {what} after {tries} tr{'ies' if tries > 1 else 'y'} "
-            f"({timeout:g} s each); is the device on this port, powered, and at this baud rate?"
+            f"({timeout:g} s each); is the device on this port, powered, and at this baud rate?",
+            unheard=True,
         )
 
     def send(self, data: bytes) -> None:
@@ -510,7 +516,9 @@ class DeviceSetup:
                     f"it can send: {', '.join(cls.outputs) or 'nothing settable'}"
                 )
         if request.save and not cls.can_save:
-            raise BadRequest(f"{cls.protocol} cannot save its settings: {cls.save_note}")
+            raise BadRequest(
+                f"{cls.protocol} cannot save its settings: {cls.save_note}; leave out --save"
+            )
         if request.baud is not None:
             if not cls.bauds:
                 raise BadRequest(

@@ -58,6 +58,13 @@ def test_a_silent_device_exits_4_after_its_tries(toy, capsys):
     )
     assert status == 4
     assert "no answer to C after 2 tries (0.05 s each)" in err
+    assert err.rstrip().endswith(
+        "(--port-baud N names the rate it talks at; --port-baud auto finds it)"
+    )
+    stream = ("stream", "--port", URL + "&silent=1", "--protocol", "io-setup", "--count", "1")
+    status, _, err = run(capsys, *stream, "--setup", "rate=100")
+    assert status == 4 and "--setup: no answer to C" in err
+    assert err.rstrip().endswith("(--baud N names the rate it talks at; --baud auto finds it)")
 
 
 def test_a_port_that_does_not_open_exits_4(toy, capsys):
