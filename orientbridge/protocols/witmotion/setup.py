@@ -126,6 +126,13 @@ class WitMotionSetup(DeviceSetup):
             seen = self.link.confirm_rate(
                 request.rate, since, timeout=max(2.0, 8 / request.rate), select=self.stream_filter()
             )
+            if seen is None and before is None and not self.link.sample_count:
+                raise NoAnswer(
+                    f"witmotion sent nothing: no reply to a register read after "
+                    f"{self.link.retries + 1} tries, no packet in the stream; is the device on "
+                    "this port, powered, and at this baud rate?",
+                    unheard=True,
+                )
             if seen is None:
                 raise DeviceRefused(
                     f"witmotion: the stream did not change to {format_rate(request.rate)} (these "

@@ -1,0 +1,77 @@
+"""Bad input, for every family with a set-up part (issue 14, "Bad input and safety"): an output
+the device does not have is refused with the list it has, before the port is opened; a rate it
+cannot do becomes the nearest one it can, said in one line; a device that sends nothing at all
+gets a clear error after its bounded tries (exit 4 on the command line), whatever the family."""
+
+import pytest
+
+from orientbridge.cli import main
+from orientbridge.protocols.setups import OUTPUTS, BadRequest, NoAnswer, format_rate
+from orientbridge.setup import configurable_protocols, setup, setup_class
+
+FAMILIES = configurable_protocols()
+#: a rate off a family's list (the families whose devices pick the rate themselves have none)
+OFF_LIST = (333.0, 7.0, 150.0)
+
+
+def test_every_family_with_a_set_up_part_is_here():
+    assert set(FAMILIES) >= {"xsens", "vectornav", "witmotion", "um7", "mip", "mavlink",
+                             "bno055", "bno08x-shtp", "text", "mpu6050-dmp"}  # fmt: skip
+
+
+@pytest.fixture
+def silent(tmp_path):
+    """A port that opens and takes writes but never sends a byte (a device not there)."""
+    empty = tmp_path / "silent.bin"
+    empty.write_bytes(b"")
+    return f"replay://{empty}?speed=max"
+
+
+@pytest.mark.parametrize(
+    "protocol", [p for p in FAMILIES if set(setup_class(p).outputs) < set(OUTPUTS)]
+)
+def test_an_output_the_device_has_not_is_refused_with_its_list(protocol):
+    family = setup_class(protocol)
+    missing = next(o for o in OUTPUTS if o not in family.outputs)
+    orientation = "quaternion" if "quaternion" in family.outputs else "euler"
+    with pytest.raises(BadRequest) as refused:  # before any port is opened
+        setup("replay:///no/such/port.bin", protocol, outputs=f"{orientation},{missing}")
+    assert str(refused.value) == (
+        f"{protocol} has no output {missing}; it can send: {', '.join(family.outputs)}"
+    )
+
+
+def _off_list(protocol):
+    family = setup_class(protocol)
+    return next(
+        (hz for hz in OFF_LIST if format_rate(family.nearest_rate(hz)) != format_rate(hz)), None
+    )
+
+
+@pytest.mark.parametrize(
+    "protocol", [p for p in FAMILIES if _off_list(p) is not None and setup_class(p).streams]
+)
+def test_a_rate_the_device_cannot_do_is_the_nearest_said_in_one_line(protocol):
+    asked = _off_list(protocol)
+    near = setup_class(protocol).nearest_rate(asked)
+    report = setup(f"imusim://{protocol}?rate=50&speed=max", protocol, rate=asked)
+    assert report.rate == pytest.approx(near)
+    said = [n for n in report.notes if "the nearest rate it can" in n]
+    assert said == [n for n in report.notes if "cannot send at" in n]
+    assert len(said) == 1 and said[0].startswith(
+        f"{protocol} cannot send at {format_rate(asked)}; set {format_rate(near)}, the nearest"
+    )
+
+
+@pytest.mark.parametrize("protocol", FAMILIES)
+def test_a_device_that_sends_nothing_is_no_answer_after_its_tries(protocol, silent):
+    ask = {"query": True} if protocol == "bno055" else {"rate": 50}  # the BNO055 is polled
+    with pytest.raises(NoAnswer, match="after 2 tries"):
+        setup(silent, protocol, timeout=0.05, retries=1, **ask)
+
+
+def test_on_the_command_line_it_exits_4_and_says_what_to_try(silent, capsys):
+    argv = ["setup", "--port", silent, "--protocol", "vectornav", "--rate", "50"]
+    assert main([*argv, "--timeout", "0.05", "--retries", "1"]) == 4
+    err = capsys.readouterr().err
+    assert "no answer to $VNASY,0" in err and "--port-baud auto finds it" in err
