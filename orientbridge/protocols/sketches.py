@@ -153,7 +153,8 @@ class SketchRateSetup(DeviceSetup):
         except NoAnswer as exc:
             raise NoAnswer(
                 f"{exc} Only orientbridge's reference sketches ({self.sketches}) take the rate "
-                "command; other firmware has nothing to set from here"
+                "command; other firmware has nothing to set from here",
+                unheard=exc.unheard,
             ) from None
         if isinstance(answer, str):
             raise DeviceRefused(f"the {self.protocol} firmware answered '{what}' with: {answer}")
