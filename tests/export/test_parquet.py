@@ -15,8 +15,9 @@ pq = pytest.importorskip("pyarrow.parquet", reason="the parquet extra (pyarrow) 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    """One log (witmotion: sensors carried from earlier packets, no device angles in its
-    quaternion packets) as CSV and Parquet, read in small chunks: several row groups."""
+    """One log (a factory-fresh witmotion: sensors carried from earlier packets, the first
+    sample before any magnetometer packet, no time packets) as CSV and Parquet, read in small
+    chunks: several row groups."""
     from orientbridge.export import chunks
 
     folder = tmp_path_factory.mktemp("parquet")
@@ -63,10 +64,11 @@ def test_polars_reads_it_too(exported):
     want = pd.read_csv(csv)
     assert got.columns == list(want.columns)
     np.testing.assert_array_equal(got["t"].to_numpy(), want["t"].to_numpy())
-    # absent values (quaternion packets carry no device angles) are nulls, as the CSV's cells
-    name = "device_euler_1_deg"
-    assert got[name].null_count() == int(want[name].isna().sum()) == len(want)
-    assert got["accel_x"].null_count() == 0 and got["device_euler_seq"].null_count() == len(want)
+    # absent values are nulls, as the CSV's cells: no time packets (device_t), and no
+    # magnetometer packet yet before the first angle packet
+    assert got["device_t"].null_count() == int(want["device_t"].isna().sum()) == len(want)
+    assert got["mag_x"].null_count() == int(want["mag_x"].isna().sum()) == 1
+    assert got["accel_x"].null_count() == 0 and got["device_euler_seq"].null_count() == 0
     assert set(got["protocol"].to_list()) == {"witmotion"}
 
 
