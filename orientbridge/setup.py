@@ -120,9 +120,11 @@ def run_setup(
                 family.apply(request, report)
             if request.query:
                 report.config = family.query()
-        finally:
-            with interrupts_deferred():
-                family.finish()
+        except BaseException as first:
+            _finish_after(family, first)
+            raise
+        with interrupts_deferred():
+            family.finish()
     except BaseException:
         if request.baud is None and found_baud is not None and link.baud != found_baud:
             link.set_baud(found_baud)  # the port as it was found
@@ -143,6 +145,20 @@ def run_setup(
                 "rate afterwards (is the baud rate too low for it?)"
             )
     return report
+
+
+def _finish_after(family: DeviceSetup, error: BaseException) -> None:
+    """Run ``family.finish()`` after ``error``; if it fails too, the first error stays the one
+    raised (it says what went wrong) and names the second (e.g. a device moved to a baud rate
+    the port cannot hear does not answer the resume either)."""
+    try:
+        with interrupts_deferred():
+            family.finish()
+    except SetupError as second:
+        if isinstance(error, SetupError) and error.args:
+            error.args = (f"{error.args[0]}; then: {second}", *error.args[1:])
+        elif not isinstance(error, SetupError):
+            raise
 
 
 def setup(

@@ -1,13 +1,25 @@
 """Bad input, for every family with a set-up part (issue 14, "Bad input and safety"): an output
 the device does not have is refused with the list it has, before the port is opened; a rate it
 cannot do becomes the nearest one it can, said in one line; a device that sends nothing at all
-gets a clear error after its bounded tries (exit 4 on the command line), whatever the family."""
+gets a clear error after its bounded tries (exit 4 on the command line), whatever the family;
+a baud rate the port cannot reach is put back and said."""
 
 import pytest
 
 from orientbridge.cli import main
-from orientbridge.protocols.setups import OUTPUTS, BadRequest, NoAnswer, format_rate
-from orientbridge.setup import configurable_protocols, setup, setup_class
+from orientbridge.ports import open_port
+from orientbridge.ports.urlhandlers import protocol_imusim
+from orientbridge.protocols import get_parser, get_protocol
+from orientbridge.protocols.setups import (
+    OUTPUTS,
+    BadRequest,
+    BaudNotHeard,
+    Link,
+    NoAnswer,
+    SetupRequest,
+    format_rate,
+)
+from orientbridge.setup import configurable_protocols, run_setup, setup, setup_class
 
 FAMILIES = configurable_protocols()
 #: a rate off a family's list (the families whose devices pick the rate themselves have none)
@@ -75,3 +87,24 @@ def test_on_the_command_line_it_exits_4_and_says_what_to_try(silent, capsys):
     assert main([*argv, "--timeout", "0.05", "--retries", "1"]) == 4
     err = capsys.readouterr().err
     assert "no answer to $VNASY,0" in err and "--port-baud auto finds it" in err
+
+
+@pytest.mark.parametrize("protocol", [p for p in FAMILIES if setup_class(p).bauds])
+def test_a_baud_the_port_cannot_hear_is_put_back_and_said(protocol, monkeypatch):
+    """The device moves, but the adapter cannot talk at the new rate (a clock it cannot make):
+    the port goes back to the rate it was found at and the error says where the device may be,
+    also when the family's last command (a resume) then goes unanswered."""
+    old = get_protocol(protocol).default_baud
+    new = next(b for b in (230400, 460800, 57600) if b in setup_class(protocol).bauds and b != old)
+    heard = protocol_imusim.Serial._mismatched
+    monkeypatch.setattr(
+        protocol_imusim.Serial,
+        "_mismatched",
+        lambda port, t: port._baudrate == new or heard(port, t),
+    )
+    port = open_port(f"imusim://{protocol}?rate=50&speed=max", baudrate=old)
+    link = Link(port, get_parser(protocol), timeout=0.05, retries=1)
+    with pytest.raises(BaudNotHeard, match=f"heard neither at {new} nor at {old} baud"):
+        run_setup(link, protocol, SetupRequest(baud=new, save=protocol == "xsens"))
+    assert port.baudrate == old
+    port.close()
