@@ -108,3 +108,31 @@ def test_a_baud_the_port_cannot_hear_is_put_back_and_said(protocol, monkeypatch)
         run_setup(link, protocol, SetupRequest(baud=new, save=protocol == "xsens"))
     assert port.baudrate == old
     port.close()
+
+
+STREAMING = [p for p in FAMILIES if p not in ("bno055", "bno08x-shtp")]  # these stream unasked
+
+
+@pytest.mark.parametrize("protocol", STREAMING)
+def test_ctrl_c_at_the_first_command_leaves_the_device_streaming(protocol):
+    """Ctrl-C right after the first command went out (a pause, an idle, GoToConfig, not yet
+    answered): the family's last step still puts the device back to streaming."""
+
+    pressed = []
+
+    def interrupt(_data):  # one Ctrl-C, as the first command's bytes have gone out
+        if not pressed:
+            pressed.append(True)
+            raise KeyboardInterrupt
+
+    family = setup_class(protocol)
+    port = open_port(
+        f"imusim://{protocol}?rate=50&speed=max", baudrate=get_protocol(protocol).default_baud
+    )
+    link = Link(
+        port, get_parser(protocol), timeout=family.timeout, retries=family.retries, on_tx=interrupt
+    )
+    with pytest.raises(KeyboardInterrupt):
+        run_setup(link, protocol, SetupRequest(rate=100))
+    assert len(link.watch(0.3)) >= 10  # 50 Hz: about 15 samples in 0.3 s
+    port.close()

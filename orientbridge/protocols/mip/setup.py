@@ -55,6 +55,7 @@ class MipSetup(DeviceSetup):
     def __init__(self, link) -> None:
         super().__init__(link)
         self._idled = False
+        self._idle_sent = False  # Set to Idle went out (acknowledged or not)
 
     @classmethod
     def check(cls, request: SetupRequest) -> None:
@@ -100,6 +101,7 @@ class MipSetup(DeviceSetup):
         self.send(cmd.MESSAGE_FORMAT, body, f"Message Format {desc_set:#04x}")
 
     def _idle(self) -> None:
+        self._idle_sent = True
         self.send(cmd.SET_IDLE, b"", "Set to Idle")
         self._idled = True
 
@@ -195,6 +197,8 @@ class MipSetup(DeviceSetup):
         if self._idled:
             self._idled = False
             self.send(cmd.RESUME, b"", "Resume")
+        elif self._idle_sent:  # unacknowledged (Ctrl-C, no answer): it may have idled all the same
+            self.link.send(cmd.command(cmd.RESUME))
 
 
 def _acked(which: tuple[int, int]):

@@ -83,6 +83,7 @@ class VectorNavSetup(DeviceSetup):
     def __init__(self, link) -> None:
         super().__init__(link)
         self._paused = False
+        self._pause_sent = False  # $VNASY,0 went out (answered or not)
 
     @classmethod
     def nearest_rate(cls, hz: float) -> float:
@@ -129,6 +130,7 @@ class VectorNavSetup(DeviceSetup):
         return self.command(f"VNRRG,{reg:02d}", what)
 
     def _pause(self) -> None:
+        self._pause_sent = True
         self.command("VNASY,0", "$VNASY,0 (pause the asynchronous output)")
         self._paused = True
 
@@ -195,6 +197,8 @@ class VectorNavSetup(DeviceSetup):
         if self._paused:
             self._paused = False
             self.command("VNASY,1", "$VNASY,1 (resume the asynchronous output)")
+        elif self._pause_sent:  # unanswered (Ctrl-C, no echo): it may have paused all the same
+            self.link.send(encode_ascii("VNASY", ["1"]))
 
 
 def _any_sentence(buf: bytearray):
