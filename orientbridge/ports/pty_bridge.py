@@ -6,6 +6,9 @@ against any orientbridge port (``imusim://``, ``replay://``). The bridge copies 
 writes to the port and what the port sends to the program, in a thread. A pty has no baud rate:
 the port's own pacing (``imusim://`` in real time) is what the program sees, and a simulated
 device is talked to at the baud rate it is at (a factory WitMotion's 9600, also after a move).
+A driver whose calls wait in compiled code without releasing Python's lock (MicroStrain's MSCL)
+starves a bridge in its own process: serve the port from another one (``orientbridge simulate
+imu --pty-link``).
 """
 
 from __future__ import annotations
