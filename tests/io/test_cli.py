@@ -228,9 +228,10 @@ def test_protocol_auto_stops_at_the_first_sure_rate_and_records_at_it(
     monkeypatch, tmp_path, capsys
 ):
     # garbage keeps the confidence below "certain": the many valid frames must still end the
-    # baud sweep at the first rate instead of sniffing every other one
+    # baud sweep at the first rate instead of sniffing every other one (a unit set to 115200,
+    # the sweep's first rate)
     opened = spy_on_port_openings(monkeypatch)
-    url = "imusim://witmotion?rate=100&speed=max&duration=0.5&garbage=0.2&seed=1"
+    url = "imusim://witmotion?rate=100&baud=115200&speed=max&duration=0.5&garbage=0.2&seed=1"
     log = tmp_path / "w.oblog"
     assert main(["record", "--port", url, "--protocol", "auto", "-o", str(log)]) == 0
     err = capsys.readouterr().err

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from serial import SerialException
 
 from orientbridge.cli import main
 from orientbridge.ports import open_port
@@ -22,6 +23,7 @@ from orientbridge.protocols.setups import (
 )
 from orientbridge.protocols.witmotion.parser import QUAT
 from orientbridge.protocols.witmotion.registers import (
+    BAUD,
     RRATE,
     RSW,
     read_reply,
@@ -110,6 +112,15 @@ def test_a_port_at_another_baud_hears_no_packets():
         assert get_parser("witmotion").feed(port.read(400), t_ns=0) == []
     finally:
         port.close()
+    # a unit set to 115200 earlier (as several HWT/USB models ship) is heard there
+    port = open_port("imusim://witmotion?speed=max&duration=1&baud=115200", baudrate=115200)
+    try:
+        assert len(get_parser("witmotion").feed(port.read(440), t_ns=0)) == 10
+        assert port.device.registers[BAUD] == 6  # the BAUD code of 115200
+    finally:
+        port.close()
+    with pytest.raises(SerialException, match="baud=1000: use one of 4800, 9600"):
+        open_port("imusim://witmotion?baud=1000")
 
 
 def test_orientbridge_setup_turns_the_quaternion_on_and_saves_it(capsys):

@@ -11,6 +11,7 @@ any one.
 from __future__ import annotations
 
 import struct
+from typing import ClassVar
 
 from orientbridge.protocols.base import Sample
 from orientbridge.protocols.conversions import clamp_i16, quat_to_zyx
@@ -76,7 +77,8 @@ _ORDER = (TIME, ACCEL, GYRO, ANGLE, MAG, QUAT)  # RSW bits 0-4 and 9 (packet typ
 class SimulatedWitMotion(SimulatedDevice):
     """A WitMotion unit fresh from the factory: it streams the packets its RSW register enables
     (0x001E: accel, gyro, angle, mag) at its RRATE (10 Hz; the URL's ``rate`` when it gives one)
-    and is heard at 9600 baud only, until the host changes that. It takes ``FF AA`` register
+    and is heard at 9600 baud only (the URL's ``baud`` for a unit set to another), until the
+    host changes that. It takes ``FF AA`` register
     writes (only within 10 s of an unlock; never answered), answers the ``FF AA 27`` register
     read with a ``55 5F`` packet, and keeps its settings in RAM until a save (``nvm_writes``
     counts those). The quaternion packet (0x59, RSW bit 9) comes once the host unlocks and
@@ -84,15 +86,22 @@ class SimulatedWitMotion(SimulatedDevice):
     --outputs quaternion,...``); ``FF AA 00 00 00`` stores it."""
 
     name = "witmotion"
+    url_options: ClassVar[dict[str, str]] = {
+        "baud": "the unit's baud rate (9600 from the factory; several HWT/USB models ship at "
+        "115200)"
+    }
 
     def configure(self, options: dict[str, str]) -> None:
+        baud = options.pop("baud", str(FACTORY_BAUD))
+        if not baud.isdigit() or int(baud) not in BAUD_CODES:
+            raise ValueError(f"baud={baud}: use one of {', '.join(map(str, BAUD_CODES))}")
         if not self.rate_given:
             self.rate = FACTORY_RATE
         near = min(RATE_CODES, key=lambda hz: abs(hz - self.rate))  # the URL's rate may be off-list
         self.registers = {
             RSW: FACTORY_RSW,
             RRATE: RATE_CODES[near],
-            BAUD: BAUD_CODES[FACTORY_BAUD],
+            BAUD: BAUD_CODES[int(baud)],
             0x05: 0,  # AXOFFSET
             VERSION: 0x1234,
         }
