@@ -112,9 +112,10 @@ def test_one_byte_chunks_of_an_untimed_capture(protocol):
 
 
 def test_witmotion_samples_carry_sensor_packets_across_chunks():
-    """The accel of a packet in chunk 1 reaches the quaternion sample in chunk 2."""
+    """The accel of a packet in chunk 1 reaches the angle sample in chunk 2."""
     data, ends = frame_block("witmotion", 3, 100.0, "tumble", 1, 0.0)
-    cut = int(ends[0]) - 11  # chunk 1: the first sample's sensor packets, not its quaternion
+    # a factory unit's cycle is accel, gyro, angle, mag: chunk 1 ends before the first angle
+    cut = int(ends[0]) - 22
     decoder = ChunkDecoder(get_protocol("witmotion").decode_batch, timed=False)
     first, _ = decoder.decode([data[:cut]])
     second, _ = decoder.decode([data[cut:]])
