@@ -151,10 +151,10 @@ def test_simulate_imu_refuses_what_is_not_an_imu(tmp_path):
 
 def test_witmotion_driver_reads_the_attitude():
     """The witmotion PyPI driver (`witmotion.IMU`) reads what ``imusim://witmotion`` sends: a
-    factory-fresh unit's angle packets (0x53, int16/32768 * 180 deg) match the motion within
-    that rounding, and there is no quaternion (0x59 is off until the host switches it on)."""
+    factory-fresh unit's angle packets (0x53, int16/32768 * 180 deg), the angles orientbridge
+    decodes from the same bytes, and no quaternion (0x59 is off until the host switches it on)."""
     witmotion = driver("witmotion", "witmotion")
-    port, bridge = _served("imusim://witmotion?rate=20&motion=still")
+    tap, bridge = _served(f"imusim://witmotion?rate=20&{SWEEP}")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)
         deadline = time.monotonic() + 5
@@ -165,8 +165,16 @@ def test_witmotion_driver_reads_the_attitude():
             angle = None if angle is None or None in angle else angle
         quat = imu.get_quaternion()
         imu.close()
-        assert angle == pytest.approx((0.0, 0.0, 0.0), abs=0.01)  # still and level
-        assert quat is None or None in quat
     finally:
         bridge.stop()
-        port.close()
+        tap.close()
+    assert angle is not None and (quat is None or None in quat)
+    # (roll, pitch, yaw) deg; orientbridge's euler is (yaw, pitch, roll)
+    ours = [
+        tuple(math.degrees(a) for a in reversed(s.euler))
+        for s in get_parser("witmotion").feed(bytes(tap.rx), t_ns=0)
+        if s.euler is not None
+    ]
+    nearest = min(ours, key=lambda rpy: abs(rpy[2] - angle[2]))
+    assert nearest == pytest.approx(angle, abs=1e-9)
+    assert angle[:2] == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
