@@ -48,7 +48,8 @@ def register(subparsers) -> None:
             "Dynamixel pan-tilt: live pan, tilt, tracking error and gimbal-lock events, then "
             "a summary with the tracking targets. --mode stabilize puts the IMU on the "
             "gimbal's base, moving like a boat's deck, and holds a world direction; --rig "
-            "3axis adds a roll servo. Ends after --duration seconds or at Ctrl-C."
+            "3axis adds a roll servo. Ends after --duration seconds (exit status 0) or at "
+            "Ctrl-C (130)."
         ),
     )
     p.add_argument(
@@ -132,7 +133,12 @@ def run(args) -> int:
     imu_url = f"imusim://{protocol}?{DEMO_MOTIONS[args.mode]}"
     servos, named = DEMO_RIGS[args.rig]
     print(f"demo: IMU {imu_url}")
-    print(f"demo: servos {servos} ({named}; tilt reaches 165 deg)")
+    tilt = config.tilt
+    lo, hi = math.degrees(tilt.min_angle), math.degrees(tilt.max_angle)
+    print(
+        f"demo: servos {servos} ({named}; tilt limits {lo:g} to {hi:g} deg, so it can pass "
+        "over the top)"
+    )
     mode = None
     if args.mode == "stabilize":
         mode = StabilizeMode(stabilize_target(), config.mount)
@@ -144,7 +150,7 @@ def run(args) -> int:
         )
     reader = SampleReader(imu_url, protocol)
     reader.__enter__()
-    status = _gimbal.run_follow(
+    return _gimbal.run_follow(
         reader,
         config,
         command="demo",
@@ -156,4 +162,3 @@ def run(args) -> int:
         reference=true_orientation(reader),
         summary_extra=lambda report: target_lines(report, args.mode),
     )
-    return 0 if status == 130 else status  # Ctrl-C is one of the demo's two normal ends

@@ -5,7 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from orientbridge.cli._io import add_log_arguments, check_euler, check_protocol, counters_line, say
+from orientbridge.cli import _contract
+from orientbridge.cli._io import (
+    add_log_arguments,
+    check_euler,
+    check_protocol,
+    counters_line,
+    log_protocol,
+    open_source_log,
+    say,
+)
 from orientbridge.cli._log_input import add_window_arguments, take_files, window
 from orientbridge.cli.common import CliError
 
@@ -30,7 +39,8 @@ def register(subparsers) -> None:
         "--output",
         required=True,
         metavar="OUT",
-        help="OUT.mcap, .csv, .jsonl, .parquet, or a folder",
+        help="OUT.mcap, .csv, .jsonl, .parquet: a derived file, overwritten if it exists; or "
+        "a folder to create (rosbag2, never overwritten)",
     )
     p.add_argument(
         "--format",
@@ -69,8 +79,6 @@ def check_paths(source: str, output: str, fmt: str | None = None) -> str:
             f"{exc} (-o run.mcap, -o run.csv, -o run.jsonl, -o run.parquet, or -o run_bag "
             "--format rosbag2)"
         ) from None
-    if not Path(source).is_file():
-        raise CliError(f"no such log file: {source}; give a recorded .oblog, .tlog or capture")
     if fmt == "rosbag2" and Path(output).exists():
         raise CliError(
             f"-o {output} exists already; a rosbag2 export creates a new folder: name another"
@@ -120,18 +128,15 @@ def log_start_wall_ns(path: str) -> int | None:
         return None
 
 
-def resolve_protocol(path: str, protocol: str | None) -> str | None:
-    """``--protocol`` as given, or detected from the log's first bytes for ``auto``."""
-    if protocol != "auto":
-        return protocol
-    from orientbridge.export.decode import detect_protocol
-
+def resolve_protocol(files: str | list[str], protocol: str | None) -> str:
+    """The protocol of the log ``files`` (as replay chooses it: given, auto, or the header's),
+    with the files' own problems named first (see `open_source_log`)."""
+    files = [files] if isinstance(files, str) else files
+    log = open_source_log(files)
     try:
-        protocol, reason = detect_protocol(path)
-    except ValueError as exc:
-        raise CliError(f"{exc}; type --protocol NAME", status=1) from None
-    say(reason)
-    return protocol
+        return log_protocol(log, files[0], protocol)
+    finally:
+        log.close()
 
 
 def run(args) -> int:
@@ -146,8 +151,8 @@ def run(args) -> int:
         check_paths(source, args.output, args.format)
     fmt = check_paths(args.file, args.output, args.format)
     check_frames(args.parent_frame, args.frame_id)
+    protocol = resolve_protocol(files, protocol)
     start_ns, stop_ns = window(args, log_start_wall_ns(args.file))
-    protocol = resolve_protocol(args.file, protocol)
     bar = ProgressBar(f"export {Path(args.file).name}", enabled=not args.quiet)
     try:
         log = many_logs(files, protocol, fmt, start_ns, stop_ns, bar)
@@ -190,10 +195,13 @@ def run(args) -> int:
             f"skipped as malformed: {s.checksum_errors} checksum errors, {s.skipped_bytes} bytes, "
             f"{s.bad_quaternions} bad quaternions"
         )
-    if s.frames == 0 and s.bytes > 0:
-        say(
-            f"{s.bytes} bytes read but no {report.protocol} frame decoded: wrong --protocol? "
-            "(--protocol auto finds out)"
-        )
     say(counters_line(report.protocol, report.stats))
-    return 0
+    if report.samples == 0:
+        say(f"no sample decoded from {args.label}: {report.path} holds none")
+        if s.frames == 0 and s.bytes > 0:
+            say(
+                f"{s.bytes} bytes read but no {report.protocol} frame decoded: wrong --protocol? "
+                "(--protocol auto finds out)"
+            )
+        return _contract.FAILURE
+    return _contract.OK

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from orientbridge.cli._contract import FAILURE
 from orientbridge.cli._io import add_log_arguments, check_euler, check_protocol, say
 from orientbridge.cli._log_input import add_window_arguments, take_files, window
 from orientbridge.cli.common import CliError
@@ -21,7 +22,13 @@ def register(subparsers) -> None:
         "and checksum errors. Needs matplotlib: pip install 'orientbridge[plot]'.",
     )
     add_log_arguments(p)
-    p.add_argument("-o", "--output", required=True, metavar="OUT", help="OUT.png (or .svg, .pdf)")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUT",
+        help="OUT.png (or .svg, .pdf): a derived file, overwritten if it exists",
+    )
     p.add_argument(
         "--euler", default="ZYX", metavar="SEQ", help="Euler sequence (default ZYX: yaw pitch roll)"
     )
@@ -47,14 +54,14 @@ def run(args) -> int:
         raise CliError(f"cannot plot to {args.output!r}; name it OUT.png (or .svg, .pdf)")
     if not out.parent.is_dir():
         raise CliError(f"cannot write {args.output!r}: folder {str(out.parent)!r} does not exist")
+    if not 0 <= args.lock_band <= 90:  # the margin from gimbal lock is 0..90 degrees
+        raise CliError(
+            f"--lock-band must be 0..90 degrees from gimbal lock, got {args.lock_band:g}; "
+            "e.g. --lock-band 5"
+        )
     files = take_files(args)
-    for source in files:
-        if not Path(source).is_file():
-            raise CliError(f"no such log file: {source}; give a recorded .oblog, .tlog or capture")
+    protocol = resolve_protocol(files, protocol)
     start_ns, stop_ns = window(args, log_start_wall_ns(args.file))
-    if not args.lock_band >= 0:
-        raise CliError(f"--lock-band must be >= 0 degrees, got {args.lock_band}")
-    protocol = resolve_protocol(args.file, protocol)
     try:
         drawn = plot_file(
             args.file,
@@ -70,11 +77,14 @@ def run(args) -> int:
     except MissingExtra as exc:
         raise CliError(str(exc), status=1) from None
     except (OSError, ValueError) as exc:
-        raise CliError(f"cannot plot {args.label}: {exc}", status=1) from None
-    if drawn["samples"] == 0:
-        say(f"{args.label}: no samples in the chosen range; the picture is empty")
+        raise CliError(f"cannot plot {args.label}: {exc}", status=FAILURE) from None
     say(
         f"wrote {out}: {drawn['samples']} samples, {len(drawn['dropouts'])} dropouts, "
         f"{len(drawn['lock_spans'])} gimbal-lock spans, {len(drawn['errors'])} error events"
     )
+    if drawn["samples"] == 0 and (args.start is not None or args.stop is not None):
+        say(f"{args.label}: no samples in the chosen range; the picture is empty")
+    elif drawn["samples"] == 0:
+        say(f"no sample decoded from {args.label}: the picture is empty")
+        return FAILURE
     return 0

@@ -6,6 +6,8 @@ import math
 import sys
 import time
 
+from orientbridge.cli import _contract
+from orientbridge.cli._io import add_protocol_epilog, check_protocol, open_imu
 from orientbridge.cli.common import CliError
 
 
@@ -28,8 +30,11 @@ def register(subparsers) -> None:
         "ros2[:TOPIC][?type=TYPE]",
     )
     p.add_argument(
-        "--protocol", help="IMU protocol name (orientbridge stream -h); not needed for zenoh/ros2"
+        "--protocol",
+        help="IMU protocol: a name listed below, or auto to detect it from the first bytes; "
+        "not needed for zenoh/ros2",
     )
+    add_protocol_epilog(p)
     p.add_argument("--baud", type=int, default=None, help="IMU baud rate (protocol default)")
     p.add_argument("--servo-port", help="servo bus port: /dev/ttyUSB1, dxlsim://?ids=1,2, ...")
     p.add_argument("--config", metavar="FILE", help="gimbal TOML file (see examples/gimbal.toml)")
@@ -90,19 +95,22 @@ def check_euler(seq: str) -> str:
 
 def run(args) -> int:
     from orientbridge.cli import _net
-    from orientbridge.cli._io import AUTO, check_protocol
     from orientbridge.view.server import is_loopback
 
     remote = _net.is_source(args.port)
     if remote:
         _net.check_source(args.port)
-    elif args.protocol is None or args.protocol == AUTO:
+    elif args.protocol is None:
         raise CliError(
-            "view needs the protocol's name; find it with `orientbridge stream --port PORT "
-            "--protocol auto`, then type --protocol NAME"
+            "view needs --protocol for a serial IMU: type --protocol NAME, or --protocol auto "
+            "to detect it (`orientbridge view -h` lists the names)"
         )
     else:
         check_protocol(args.protocol)
+    if args.baud is not None and not args.baud > 0:
+        raise CliError(
+            f"--baud must be a positive rate in bits/s, got {args.baud}; e.g. --baud 115200"
+        )
     from orientbridge.cli.setup import check_setup, setup_request
 
     args.setup = setup_request(args.setup)
@@ -131,25 +139,23 @@ def run(args) -> int:
             "127.0.0.1:PORT to keep it local",
             file=sys.stderr,
         )
-    from orientbridge.cli._gimbal import SIGNAL_STATUS, Terminated, signals_held, sigterm_raises
+    from orientbridge.dynamixel.errors import DynamixelError
+    from orientbridge.gimbal.rig import RigError
 
     view = _open(args, config, (host, port), seq)
-    status = 0
+    status = _contract.OK
     try:
-        with sigterm_raises():
-            status = _serve(view, args.duration)
-    except KeyboardInterrupt:
-        status = 130
-    except Terminated as exc:
-        status = exc.status
-    except Exception as exc:
+        status = _serve(view, args.duration)
+    except _contract.INTERRUPTS as exc:
+        status = _contract.interrupted_status(exc)
+    except (RigError, DynamixelError) as exc:  # the gimbal's set-up or its bus failed
         print(f"orientbridge view: error: {exc}", file=sys.stderr)
-        status = 3
+        status = _contract.SERVO_BUS
     finally:
-        with signals_held() as caught:  # a second Ctrl-C must not abort the torque-off
+        with _contract.signals_held() as caught:  # a second Ctrl-C must not cut the torque-off
             view.close()
         if caught:
-            status = status or SIGNAL_STATUS[caught[0]]
+            status = status or _contract.status_of(caught[0])
     if view.gimbal is not None:
         print("gimbal: torque off")
     return status
@@ -172,44 +178,29 @@ def _serve(view, duration) -> int:
     return 0
 
 
-def _set_up_reader(args):
-    """The IMU's reader, the device set up first as ``--setup`` asks."""
-    from orientbridge.cli.setup import say_setup, setup_message, setup_status
-    from orientbridge.protocols.setups import SetupError
-    from orientbridge.streaming import SampleReader
-
-    try:
-        reader = SampleReader(args.port, args.protocol, baudrate=args.baud, setup=args.setup)
-    except SetupError as exc:
-        raise CliError(
-            f"--setup: {setup_message(exc, '--baud', auto=False)}", status=setup_status(exc)
-        ) from None
-    except OSError as exc:
-        raise CliError(f"cannot open {args.port}: {exc}", status=4) from None
-    say_setup(reader)
-    return reader
-
-
 def _open(args, config, address, seq):
     from orientbridge.cli import _net
     from orientbridge.dynamixel.errors import BusError
     from orientbridge.gimbal.rig import RigError
     from orientbridge.view.server import HttpBindError, ViewServer
 
-    reader = _net.open_source(args.port, args) if _net.is_source(args.port) else None
-    if reader is None and args.setup:
-        reader = _set_up_reader(args)
-    protocol = args.protocol or (reader.protocol if reader is not None else "imu")
+    if _net.is_source(args.port):
+        reader = _net.open_source(args.port, args)
+    else:
+        reader = open_imu(args.port, args.protocol, args.baud, setup=args.setup)
+        from orientbridge.cli.setup import say_setup
+
+        say_setup(reader)
+    protocol = reader.protocol or args.protocol or "imu"
     try:
         publishers = _net.open_publishers(args, protocol, joints=config is not None)
     except BaseException:
-        if reader is not None:
-            reader.close()
+        reader.close()
         raise
     try:
         return ViewServer(
             args.port,
-            args.protocol,
+            protocol,
             baudrate=args.baud,
             gimbal_config=config,
             http=address,
@@ -219,19 +210,14 @@ def _open(args, config, address, seq):
             reader=reader,
             publishers=publishers,
         )
-    except (KeyError, LookupError, ValueError) as exc:
-        raise CliError(f"--protocol/--port: {exc}; `orientbridge stream -h` lists them") from None
     except (BusError, RigError) as exc:
-        raise CliError(f"servo port {config.port}: {exc}", status=3) from None
+        raise CliError(f"servo port {config.port}: {exc}", status=_contract.SERVO_BUS) from None
     except HttpBindError as exc:
         raise CliError(
             f"cannot serve on {exc.strerror}; pick another address with --http 127.0.0.1:PORT "
             "(port 0 picks a free one)",
-            status=3,
+            status=_contract.FAILURE,
         ) from None
-    except OSError as exc:
-        raise CliError(
-            f"cannot open port {args.port} ({exc}); check the cable and the name "
-            "(`orientbridge ports` lists them) or type --port imusim://PROTOCOL to try it",
-            status=3,
-        ) from None
+    except BaseException:
+        reader.close()  # ViewServer closes it itself once it holds it; twice does no harm
+        raise

@@ -5,10 +5,11 @@ Drivers such as rsl-comm-py, vectornav-vn200, witmotion or pymavlink call
 against any orientbridge port (``imusim://``, ``replay://``). The bridge copies what the program
 writes to the port and what the port sends to the program, in a thread. A pty has no baud rate:
 the port's own pacing (``imusim://`` in real time) is what the program sees, and a simulated
-device is talked to at the baud rate it is at (a factory WitMotion's 9600, also after a move).
-A driver whose calls wait in compiled code without releasing Python's lock (MicroStrain's MSCL)
-starves a bridge in its own process: serve the port from another one (``orientbridge simulate
-imu --pty-link``).
+device with a baud rate of its own (a factory WitMotion at 9600) is served at that rate, also
+after the program moves it (the port follows the device: it is heard whatever rate the program
+opens the pty at). A driver whose calls
+wait in compiled code without releasing Python's lock (MicroStrain's MSCL) starves a bridge in
+its own process: serve the port from another one (``orientbridge simulate imu --pty-link``).
 """
 
 from __future__ import annotations
@@ -55,10 +56,6 @@ class PtyBridge:
                 self.link.unlink()
             self.link.symlink_to(self.slave_name)
             self.path = str(self.link)
-        device = getattr(self.port, "device", None)
-        if hasattr(device, "baud_at"):
-            device.baud_at(0.0)  # its baud rate at power-on takes hold
-        self._follow_baud()
         self._thread = threading.Thread(target=self._serve, name="pty-bridge", daemon=True)
         self._thread.start()
         return self.path
@@ -91,14 +88,9 @@ class PtyBridge:
     def __exit__(self, *exc) -> None:
         self.stop()
 
-    def _follow_baud(self) -> None:
-        """Talk to a simulated device (``port.device``) at the baud rate it is at."""
-        baud = getattr(getattr(self.port, "device", None), "baud", None)
-        if baud and getattr(self.port, "baudrate", baud) != baud:
-            self.port.baudrate = baud
-
     def _serve(self) -> None:
         port, master = self.port, self._master
+        device = getattr(port, "device", None)  # an imusim:// port's simulated device
         try:
             while not self._stopping.is_set():
                 readable, _, _ = select.select([master], [], [], _POLL_S)
@@ -106,7 +98,9 @@ class PtyBridge:
                     data = os.read(master, 4096)
                     if data:
                         port.write(data)
-                self._follow_baud()
+                baud = getattr(device, "baud", None)
+                if baud is not None and baud != port.baudrate:
+                    port.baudrate = baud  # no baud rate on a pty: stay at the device's
                 waiting = port.in_waiting
                 if waiting:
                     out = port.read(waiting)

@@ -10,6 +10,7 @@ when present, so replayed samples keep their recorded times at any speed.
 
 from __future__ import annotations
 
+import math
 import time
 import urllib.parse
 from collections import deque
@@ -67,9 +68,15 @@ def option_bool(options: dict[str, str], key: str, default: bool) -> bool:
 
 
 def option_float(
-    options: dict[str, str], key: str, default: float | None, minimum=0.0, inclusive=False
+    options: dict[str, str],
+    key: str,
+    default: float | None,
+    minimum=0.0,
+    inclusive=False,
+    maximum: float | None = None,
 ):
-    """``key`` as a finite number above ``minimum`` (or equal to it, when ``inclusive``)."""
+    """``key`` as a finite number above ``minimum`` (or equal to it, when ``inclusive``) and
+    at most ``maximum``; the refusal says which bound (and that inf is not finite)."""
     value = options.pop(key, None)
     if value is None:
         return default
@@ -77,8 +84,14 @@ def option_float(
         number = float(value)
     except ValueError:
         number = float("nan")
-    if not (number >= minimum if inclusive else number > minimum) or number == float("inf"):
-        bound = f"of at least {minimum:g}" if inclusive else f"above {minimum:g}"
+    bound = f"of at least {minimum:g}" if inclusive else f"above {minimum:g}"
+    if maximum is not None:
+        bound += f" and at most {maximum:g}"
+    if math.isinf(number):  # "use a number above 0" would not say what is wrong with inf
+        raise SerialException(f"option {key}={value!r} is not finite: use a number {bound}")
+    if not (number >= minimum if inclusive else number > minimum) or (
+        maximum is not None and number > maximum
+    ):
         raise SerialException(f"option {key}={value!r}: use a number {bound}")
     return number
 

@@ -23,7 +23,7 @@ def _golden(path: Path) -> list[dict]:
 
 
 def test_a_parser_option_decodes_an_spi_capture_the_default_cannot(capsys):
-    assert main(["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp"]) == 0
+    assert main(["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp"]) == 1  # no sample
     assert capsys.readouterr().out == ""
     argv = ["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp", "--option", "transport=spi"]
     assert main(argv) == 0
@@ -58,8 +58,9 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
         seen.update(driver=driver_options, parser=options)
         real_init(self, port, protocol, baudrate, record, driver_options=driver_options, **options)
 
-    # header_extra (what a recording keeps) and setup (--setup) are plumbing, not parser options
-    def spy_without_header(self, *args, header_extra=None, setup=None, **kwargs):
+    # header_extra, sniffed and setup are plumbing (what a recording keeps, what detection
+    # read, --setup), not parser options
+    def spy_without_header(self, *args, header_extra=None, sniffed=None, setup=None, **kwargs):
         spy(self, *args, **kwargs)
 
     monkeypatch.setattr(SampleReader, "__init__", spy_without_header)
@@ -83,22 +84,29 @@ def test_a_key_of_parser_and_driver_sets_both_and_help_says_so(capsys):
     url = "imusim://bno08x-shtp?speed=max&duration=0.1"
     assert main(["stream", "--port", url, "--protocol", "bno08x-shtp", "--option", "help"]) == 0
     out = capsys.readouterr().out
-    assert "--option imu (bool=True, parser; =False, driver; one value sets both)" in out
-    assert out.count("--option imu ") == 1
+    assert "--option imu=VALUE: attach the latest accelerometer" in out
+    assert (
+        "(takes true or false, default true; parser; the driver's default false; one value " in out
+    )
+    assert out.count("--option imu=") == 1
 
 
 def test_option_help_lists_parser_and_driver_options(capsys):
     assert main(["stream", "--port", SIM, "--protocol", "bno055", "--option", "help"]) == 0
     out = capsys.readouterr().out
-    assert "--option max_norm_error (float=0.05, parser)" in out
-    assert "--option fields (tuple[str, ...] | str=(), driver)" in out
+    # what the values mean, in words, not Python types
+    assert "--option max_norm_error=VALUE: refuse a quaternion" in out
+    assert "(takes a number, default 0.05; parser)" in out
+    assert "--option fields=VALUE: also read any of accel, mag, gyro, euler, temp, calib" in out
+    assert "(takes comma-separated names or a word, default none; driver)" in out
+    assert "tuple[" not in out and "str=" not in out
     assert "clock" not in out  # plumbing, not a setting
 
 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--option", "transprt=spi"], "options of bno08x-shtp: transport (str='uart', parser)"),
+        (["--option", "transprt=spi"], "options of bno08x-shtp: transport; max_norm_error"),
         (["--option", "transport"], "type KEY=VALUE"),
         (["--option", "transport=can"], "transport must be uart, spi or i2c"),
         (["--option", "imu=maybe"], "imu takes true or false, not 'maybe'"),
@@ -161,9 +169,7 @@ def test_bad_driver_options_are_refused_before_any_port_opens(protocol, option, 
     ],
 )
 def test_a_number_that_is_no_number_says_what_to_type(argv, message, capsys):
-    with pytest.raises(SystemExit) as stop:  # argparse's own refusal: usage, then the message
-        main(argv)
-    assert stop.value.code == 2
+    assert main(argv) == 2  # argparse's own refusal: usage, then the message
     assert f"type e.g. {message}" in capsys.readouterr().err
 
 
@@ -175,7 +181,7 @@ def test_bad_euler_is_refused_before_the_port_opens(capsys):
 
 
 def test_replay_of_a_file_without_frames_hints_at_the_protocol(capsys):
-    assert main(["replay", __file__, "--protocol", "xsens", "--format", "jsonl"]) == 0
+    assert main(["replay", __file__, "--protocol", "xsens", "--format", "jsonl"]) == 1
     captured = capsys.readouterr()
     assert captured.out == ""
     assert "no xsens frame decoded: wrong --protocol? (--protocol auto" in captured.err
@@ -188,22 +194,23 @@ def test_auto_on_an_spi_capture_says_which_option_decodes_it(capsys):
 
 def test_a_vanished_port_is_named_once(capsys):
     url = "imusim://witmotion?speed=max&duration=0.1&eof=gone"
-    assert main(["stream", "--port", url, "--protocol", "witmotion", "--format", "jsonl"]) == 1
+    assert main(["stream", "--port", url, "--protocol", "witmotion", "--format", "jsonl"]) == 4
     vanished = [line for line in capsys.readouterr().err.splitlines() if "vanished" in line]
     assert len(vanished) == 1 and vanished[0].count(url) == 1
 
 
 def test_counters_survive_a_closed_stdout_in_the_batch_path(monkeypatch, capsys):
-    from orientbridge.output import JsonlOutput
+    import io
+    import os
 
-    def closed(self, record):
-        raise BrokenPipeError
-
-    monkeypatch.setattr(JsonlOutput, "write_record", closed)
-    monkeypatch.setattr("orientbridge.cli.replay.quiet_stdout", lambda: None)
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader went away before the first line, as `| head -0`
+    monkeypatch.setattr("sys.stdout", io.TextIOWrapper(io.FileIO(write_end, "w")))
     capture = FIRMWARE / "witmotion" / "captures" / "synthetic_quaternion_stream.bin"
-    assert main(["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl"]) == 0
-    assert "witmotion: 8 samples from" in capsys.readouterr().err
+    # quietly, 141 as `yes | head` (docs/cli.md); the counters are said all the same
+    assert main(["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl"]) == 141
+    err = capsys.readouterr().err
+    assert "witmotion: 8 samples from" in err and "error:" not in err
 
 
 def test_a_simulated_bno055_answers_its_driver_and_its_log_replays(tmp_path, capsys):
@@ -242,7 +249,7 @@ def test_a_driver_whose_requests_the_log_cannot_answer_is_reported(tmp_path, cap
     assert main(argv) == 0
     capsys.readouterr()
     argv = ["stream", "--port", f"replay://{rec}?tx_timeout=0.05", "--protocol", "bno055"]
-    assert main([*argv, "-O", "timeout_s=0.01", "--format", "jsonl"]) == 1
+    assert main([*argv, "-O", "timeout_s=0.01", "--format", "jsonl"]) == 4
     err = capsys.readouterr().err
     assert "the device stopped answering" in err
     assert "it was recorded with --option fields=euler" in err  # the header kept it

@@ -64,7 +64,7 @@ def test_a_silent_device_exits_4_after_its_tries(toy, capsys):
     stream = ("stream", "--port", URL + "&silent=1", "--protocol", "io-setup", "--count", "1")
     status, _, err = run(capsys, *stream, "--setup", "rate=100")
     assert status == 4 and "--setup: no answer to C" in err
-    assert err.rstrip().endswith("(--baud N names the rate it talks at; --baud auto finds it)")
+    assert err.rstrip().endswith("(--baud N names the rate it talks at)")
 
 
 def test_a_port_that_does_not_open_exits_4(toy, capsys):

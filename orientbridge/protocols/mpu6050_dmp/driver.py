@@ -4,6 +4,7 @@ waits for before it streams (the parser's ``driver_class``)."""
 from __future__ import annotations
 
 import time
+from typing import ClassVar
 
 from orientbridge.protocols.mpu6050_dmp.parser import Mpu6050DmpParser
 
@@ -20,6 +21,11 @@ class Mpu6050DmpStarter:
     firmware): they ignore what they receive. Never raises `DeviceNotResponding`: a silent
     board is what the "no frame decoded" hint of the stream is for.
     """
+
+    option_help: ClassVar[dict[str, str]] = {
+        "interval_s": "seconds between the key presses that start the sketch",
+        "tries": "how many key presses at most",
+    }
 
     KEY = b"r"
 

@@ -10,6 +10,7 @@ device's normalised units (1 = the field where it was calibrated).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from orientbridge.protocols import batch
 from orientbridge.protocols.base import Sample
@@ -38,7 +39,12 @@ class XsensParser(ScanningParser):
     the valid non-MTData2 frames by name; ``last_error`` holds the code of the last Error frame.
     """
 
+    option_help: ClassVar[dict[str, str]] = {
+        "bus_id": "the BID a frame must carry (255 for an MTi); none accepts any",
+    }
+
     name = "xsens"
+    devices = "Xsens MTi (Xbus, MTData2)"
     frame = "ENU"
     body = "FLU"
     default_baud = 115200
