@@ -275,6 +275,16 @@ def setup_status(exc) -> int:
     return IMU_SOURCE
 
 
+def setup_message(exc, baud_flag: str, auto: bool = False) -> str:
+    """The error line of a failed set-up; a device not heard at all (``NoAnswer.unheard``)
+    gets the option that names its baud rate (``--port-baud`` on setup, ``--baud`` or
+    ``--imu-baud`` on the streaming commands; ``auto``: the option also takes ``auto``)."""
+    if not getattr(exc, "unheard", False):
+        return str(exc)
+    finds = f"; {baud_flag} auto finds it" if auto else ""
+    return f"{exc} ({baud_flag} N names the rate it talks at{finds})"
+
+
 def cannot_record(path: str, exc: OSError) -> CliError:
     """The refusal for a recording file that cannot be created (permissions, read-only disk,
     a full one: then the contract's one line, with nothing kept)."""
@@ -382,7 +392,9 @@ def open_imu(
                 **parser_options,
             )
         except setup_errors as exc:
-            raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
+            baud_flag = "--imu-baud" if flag == "--imu-port" else "--baud"
+            message = setup_message(exc, baud_flag)
+            raise CliError(f"--setup: {message}", status=setup_status(exc)) from None
         except (OSError, ValueError) as exc:
             if record is not None and (
                 getattr(exc, "filename", None) == record or _disk_full(exc)

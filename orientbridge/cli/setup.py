@@ -18,6 +18,7 @@ from orientbridge.cli._io import (
     number_argument,
     port_hint,
     say,
+    setup_message,
     setup_status,
 )
 from orientbridge.cli.common import CliError
@@ -144,7 +145,8 @@ def run(args) -> int:
     except PortUnavailable as exc:
         raise CliError(f"{exc}; {port_hint(args.port)}", status=IMU_SOURCE) from None
     except SetupError as exc:
-        raise CliError(str(exc), status=setup_status(exc)) from None
+        message = setup_message(exc, "--port-baud", auto=True)
+        raise CliError(message, status=setup_status(exc)) from None
     for note in report.notes:
         say(note)
     if report.config is not None:

@@ -150,44 +150,41 @@ def test_simulate_imu_refuses_what_is_not_an_imu(tmp_path):
 
 
 def test_witmotion_driver_reads_the_attitude():
-    """The witmotion PyPI driver (`witmotion.IMU`) parses what ``imusim://witmotion`` sends: its
-    quaternion (0x59, int16/32768) or angles (0x53, int16/32768 * 180 deg), whichever the
-    simulated unit streams, are those orientbridge decodes from the same bytes."""
+    """The witmotion PyPI driver (`witmotion.IMU`) reads what ``imusim://witmotion`` sends: a
+    factory-fresh unit's angle packets (0x53, int16/32768 * 180 deg), the angles orientbridge
+    decodes from the same bytes, and no quaternion (0x59 is off until the host switches it on)."""
     witmotion = driver("witmotion", "witmotion")
     tap, bridge = _served(f"imusim://witmotion?rate=20&{SWEEP}")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)
         deadline = time.monotonic() + 5
-        quat = angle = None
-        while time.monotonic() < deadline and quat is None and angle is None:
+        angle = None
+        while time.monotonic() < deadline and angle is None:
             time.sleep(0.05)
-            quat, angle = imu.get_quaternion(), imu.get_angle()
-            quat = None if quat is None or None in quat else quat
+            angle = imu.get_angle()
             angle = None if angle is None or None in angle else angle
+        quat = imu.get_quaternion()
         imu.close()
     finally:
         bridge.stop()
         tap.close()
-    assert quat is not None or angle is not None
-    if quat is not None:
-        _, apart = _ours("witmotion", tap, quat)
-        assert apart < 1e-6
-    if angle is not None:  # (roll, pitch, yaw) deg; orientbridge's euler is (yaw, pitch, roll)
-        ours = [
-            tuple(math.degrees(a) for a in reversed(s.euler))
-            for s in get_parser("witmotion").feed(bytes(tap.rx), t_ns=0)
-            if s.euler is not None
-        ]
-        nearest = min(ours, key=lambda rpy: abs(rpy[2] - angle[2]))
-        assert nearest == pytest.approx(angle, abs=1e-9)
-        assert angle[:2] == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
+    assert angle is not None and (quat is None or None in quat)
+    # (roll, pitch, yaw) deg; orientbridge's euler is (yaw, pitch, roll)
+    ours = [
+        tuple(math.degrees(a) for a in reversed(s.euler))
+        for s in get_parser("witmotion").feed(bytes(tap.rx), t_ns=0)
+        if s.euler is not None
+    ]
+    nearest = min(ours, key=lambda rpy: abs(rpy[2] - angle[2]))
+    assert nearest == pytest.approx(angle, abs=1e-9)
+    assert angle[:2] == pytest.approx((0.0, 0.0), abs=0.01)  # a turn about the vertical
 
 
 def test_a_device_with_a_baud_rate_of_its_own_is_served_at_it():
     """A factory WitMotion talks at 9600: the port opened at 115200 would hear noise, but a pty
     has no baud rate and the bridge keeps the port at the device's; the driver reads angles."""
     witmotion = driver("witmotion", "witmotion")
-    tap, bridge = _served(f"imusim://witmotion?factory=1&{SWEEP}")
+    tap, bridge = _served(f"imusim://witmotion?{SWEEP}")
     try:
         imu = witmotion.IMU(bridge.path, baudrate=9600)
         deadline = time.monotonic() + 5
