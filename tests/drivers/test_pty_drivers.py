@@ -6,6 +6,8 @@ the motion's, within the wire format's rounding."""
 
 import math
 import time
+from collections import defaultdict
+from typing import ClassVar
 
 import pytest
 
@@ -19,6 +21,18 @@ from tests.drivers.taps import Tap, driver
 
 #: a turn back and forth about the vertical: consecutive frames differ by up to 0.8 deg at 50 Hz
 SWEEP = "motion=sweep&period=6&amplitude=40"
+
+
+def _witmotion_imu(witmotion, path):
+    """``witmotion.IMU`` on ``path``. The driver (1.x) starts its receive thread before its
+    constructor sets ``self.subscribers``, so a byte that arrives at once (a WitMotion streams
+    from power-up) kills that thread with an AttributeError; a class-level empty table stands in
+    until the constructor sets its own."""
+
+    class _Imu(witmotion.IMU):
+        subscribers: ClassVar[defaultdict] = defaultdict(list)
+
+    return _Imu(path, baudrate=9600)
 
 
 def _served(url):
@@ -156,7 +170,7 @@ def test_witmotion_driver_reads_the_attitude():
     witmotion = driver("witmotion", "witmotion")
     tap, bridge = _served(f"imusim://witmotion?rate=20&{SWEEP}")
     try:
-        imu = witmotion.IMU(bridge.path, baudrate=9600)
+        imu = _witmotion_imu(witmotion, bridge.path)
         deadline = time.monotonic() + 5
         angle = None
         while time.monotonic() < deadline and angle is None:
@@ -186,7 +200,7 @@ def test_a_device_with_a_baud_rate_of_its_own_is_served_at_it():
     witmotion = driver("witmotion", "witmotion")
     tap, bridge = _served(f"imusim://witmotion?{SWEEP}")
     try:
-        imu = witmotion.IMU(bridge.path, baudrate=9600)
+        imu = _witmotion_imu(witmotion, bridge.path)
         deadline = time.monotonic() + 5
         angle = None
         while angle is None and time.monotonic() < deadline:
