@@ -4,15 +4,9 @@
 from __future__ import annotations
 
 from orientbridge.cli import _gimbal, _net
+from orientbridge.cli._io import add_protocol_epilog, check_protocol, open_imu
 from orientbridge.cli.common import CliError
-from orientbridge.cli.setup import (
-    add_setup_argument,
-    check_setup,
-    say_setup,
-    setup_request,
-    setup_status,
-)
-from orientbridge.protocols.setups import SetupError
+from orientbridge.cli.setup import add_setup_argument, check_setup, say_setup, setup_request
 
 
 def register(subparsers) -> None:
@@ -38,8 +32,10 @@ def register(subparsers) -> None:
         "PoseStamped or PointStamped (a point to look at)",
     )
     p.add_argument(
-        "--protocol", help="IMU protocol name (orientbridge stream -h); not needed for zenoh/ros2"
+        "--protocol",
+        help="IMU protocol: a name listed below, or auto to detect it; not needed for zenoh/ros2",
     )
+    add_protocol_epilog(p)
     p.add_argument("--imu-baud", type=int, default=None, help="IMU baud rate (protocol default)")
     p.add_argument("--servo-port", help="servo bus port: /dev/ttyUSB0, dxlsim://?ids=1,2, ...")
     p.add_argument("--config", metavar="FILE", help="gimbal TOML file (see examples/gimbal.toml)")
@@ -74,8 +70,6 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from orientbridge.streaming import SampleReader
-
     if args.duration is not None and not args.duration > 0:
         raise CliError(
             f"--duration must be > 0 seconds, got {args.duration}; e.g. --duration 10, or leave "
@@ -89,13 +83,18 @@ def run(args) -> int:
     mode = stabilize_mode(args)
     remote = _net.is_source(args.imu_port)
     if not remote and args.protocol is None:
-        raise CliError("--protocol is required for a serial IMU; type --protocol NAME")
+        raise CliError(
+            "--protocol is required for a serial IMU; type --protocol NAME, or --protocol auto "
+            "to detect it (`orientbridge follow -h` lists the names)"
+        )
     setup = setup_request(args.setup)
     if setup is not None and remote:
         raise CliError("--setup sets up a serial IMU; a network source has nothing to set up")
-    check_setup(args.protocol, setup)
     if remote:
         _net.check_source(args.imu_port)
+    else:
+        check_protocol(args.protocol)
+        check_setup(args.protocol, setup)
     _net.check_publish(args, source=args.imu_port if remote else None)
     config = _gimbal.load_gimbal_config(args.config, args.servo_port)
     if mode is not None:
@@ -105,21 +104,12 @@ def run(args) -> int:
     _gimbal.warn_latency(config.port)
     if remote:
         reader = _net.open_source(args.imu_port, args)
-    try:
-        if not remote:
-            reader = SampleReader(args.imu_port, args.protocol, baudrate=args.imu_baud, setup=setup)
-            say_setup(reader)
-        reader.__enter__()
-    except SetupError as exc:
-        raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
-    except (KeyError, ValueError, LookupError) as exc:
-        raise CliError(f"--protocol/--imu-port: {exc}") from None
-    except OSError as exc:
-        raise CliError(
-            f"cannot open IMU port {args.imu_port} ({exc}); check the device path "
-            "(`orientbridge ports` lists the serial ports) and the permissions (dialout group)",
-            status=3,
-        ) from None
+    else:
+        reader = open_imu(
+            args.imu_port, args.protocol, args.imu_baud, flag="--imu-port", setup=setup
+        )
+        say_setup(reader)
+    reader.__enter__()
     try:
         publishers = _net.open_publishers(args, reader.protocol or "imu", joints=True)
     except BaseException:

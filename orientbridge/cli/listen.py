@@ -6,13 +6,12 @@ import math
 import sys
 import time
 
-from orientbridge.cli import _net
+from orientbridge.cli import _contract, _net
 from orientbridge.cli._io import (
     add_output_arguments,
     close_output,
     counters_line,
     open_output,
-    quiet_stdout,
     say,
 )
 from orientbridge.cli.common import CliError
@@ -75,6 +74,7 @@ def run(args) -> int:
     fmt = args.format or ("table" if sys.stdout.isatty() else "jsonl")
     args.format = fmt
     out = None
+    status = _contract.OK
     try:
         if fmt == "jsonl" and scheme == "zenoh":
             out = _Payloads(sys.stdout)
@@ -83,10 +83,11 @@ def run(args) -> int:
         where = f"Zenoh key {source.key}" if scheme == "zenoh" else _ros2_where(source)
         say(f"listening on {where} (Ctrl-C to stop)")
         pump(source, out, args)
-    except KeyboardInterrupt:
+    except _contract.INTERRUPTS as exc:
         say("interrupted")
-    except BrokenPipeError:
-        quiet_stdout()
+        status = _contract.interrupted_status(exc)
+    except BrokenPipeError:  # stdout's reader went away: the counters below still count
+        _contract.stdout_gone()
     finally:
         close_output(out)
         source.close()
@@ -98,7 +99,11 @@ def run(args) -> int:
                 f"{source.stats.bad_quaternions} zero/NaN orientations refused "
                 f"({source.last_error})"
             )
-    return 0
+    if status == _contract.OK and source.stats.samples == 0:
+        hint = getattr(source, "stall_hint", None) or f"is anything publishing on {source.key}?"
+        say(f"no sample received: {hint}")
+        status = _contract.FAILURE
+    return status
 
 
 def _ros2_where(source) -> str:

@@ -6,8 +6,8 @@ import math
 import sys
 import time
 
+from orientbridge.cli import _contract
 from orientbridge.cli._io import (
-    AUTO,
     add_log_arguments,
     add_output_arguments,
     baud_argument,
@@ -16,10 +16,11 @@ from orientbridge.cli._io import (
     check_protocol,
     close_output,
     counters_line,
+    log_protocol,
     no_frame_hints,
     open_output,
+    open_source_log,
     parse_speed,
-    quiet_stdout,
     say,
 )
 from orientbridge.cli._log_input import add_window_arguments, take_files, window
@@ -31,11 +32,9 @@ from orientbridge.cli._options import (
 )
 from orientbridge.cli.common import CliError
 from orientbridge.export.chunks import LogChunks
-from orientbridge.logs import RX, TX, open_logs
-from orientbridge.protocols import get_parser, get_protocol, names
+from orientbridge.logs import RX, TX
+from orientbridge.protocols import resolve
 
-#: Bytes examined by --protocol auto.
-SNIFF_BYTES = 1 << 16
 #: Files at least this big get a progress bar (when stderr is a terminal).
 PROGRESS_MIN_BYTES = 1 << 20
 
@@ -96,21 +95,16 @@ def run(args) -> int:
     args.format = fmt
     speed = parse_speed(args.speed or ("1" if fmt == "table" else "max"))
     files = take_files(args)
+    log = open_source_log(files)
     try:
-        log = open_logs(files)
-    except (OSError, ValueError) as exc:
-        raise CliError(
-            f"cannot read {args.file}: {exc}; give a log (.oblog, .tlog) or a raw capture file"
-        ) from None
-    try:
-        protocol = _choose_protocol(log, protocol, args.file)
-        cls = get_protocol(protocol)
+        resolved = resolve(log_protocol(log, args.file, protocol))  # once, handed down
+        protocol = resolved.name
         given = args.option or _recorded_parser_options(log, protocol)
-        options, _ = split_options(protocol, cls, given, drivers=False)
+        options, _ = split_options(resolved, given, drivers=False)
     except CliError:
         log.close()
         raise
-    parser = get_parser(protocol, **options)
+    parser = resolved.parser(**options)
     try:
         start_ns, stop_ns = window(args, log.header.start_wall_ns)
     except CliError:
@@ -119,71 +113,44 @@ def run(args) -> int:
     progress = Progress(log.size, log.size >= PROGRESS_MIN_BYTES)
     title = f"orientbridge replay  {protocol}  {args.label}"
     flush_every = 4096 if math.isinf(speed) else 1
+    status = _contract.OK
     stats = parser.stats  # the chunk decoder's own, once it runs
     chunked = math.isinf(speed) and fmt in ("jsonl", "csv") and args.frame == "device"
     out = None if chunked else open_output(args, title, lambda: stats, flush_every)
     try:
         if chunked:  # at once, in bounded chunks, written from arrays
-            chunks = LogChunks(args.file, protocol, options=options, reader=log,
+            chunks = LogChunks(args.file, resolved, options=options, reader=log,
                                start_ns=start_ns, stop_ns=stop_ns,
                                progress=lambda done, _total: progress.update(done))  # fmt: skip
             stats, parser = chunks.stats, chunks.parser  # the counters and advice come from it
             _write_chunks(chunks, fmt, args.euler)
         else:
             _replay_stream(log, parser, out, speed, progress, baud, (start_ns, stop_ns))
-    except KeyboardInterrupt:
+    except _contract.INTERRUPTS as exc:
         say("interrupted")
-    except BrokenPipeError:
-        quiet_stdout()
+        status = _contract.interrupted_status(exc)
+    except BrokenPipeError:  # stdout's reader went away: the counters below still count
+        _contract.stdout_gone()
     finally:
-        progress.close()
-        close_output(out)
-        log.close()
+        with _contract.signals_held() as caught:  # a second Ctrl-C must not cut the summary
+            progress.close()
+            close_output(out)
+            log.close()
+    if caught and status == _contract.OK:
+        status = _contract.status_of(caught[0])
     for damage in log.damage[:5]:
         say(f"{args.label}: damaged: {damage}")
     if len(log.damage) > 5:
         say(f"{args.label}: {len(log.damage) - 5} more damaged stretches")
-    if stats.samples == 0 and stats.bytes > 0 and (stats.frames == 0 or parser.advice()):
-        # no frame at all, or frames without a sample that the parser can explain
-        for line in no_frame_hints(protocol, stats, parser, "read", "wrong --protocol?"):
-            say(line)
     say(counters_line(protocol, stats))
-    return 0
-
-
-def _choose_protocol(log, protocol: str | None, path: str) -> str:
-    """``--protocol`` as given, detected (auto), or the one the log's header names."""
-    if protocol == AUTO:
-        from orientbridge.protocols.detect import DetectionError, detect
-
-        head = bytearray()
-        for record in log:
-            if record.direction == RX:
-                head += record.data
-            if len(head) >= SNIFF_BYTES:
-                break
-        log.damage.clear()  # reported once, by the full pass
-        try:
-            found = detect(bytes(head[:SNIFF_BYTES]))
-        except DetectionError as exc:
-            # bare SHTP packets have no checksum to score, so detection does not try them
-            hint = (
-                "; a BNO08x capture from SPI or I2C: --protocol bno08x-shtp --option transport=spi"
-                if "bno08x-shtp" in names()
-                else ""
-            )
-            raise CliError(f"{exc}{hint}", status=1) from None
-        say(found.reason)
-        return found.protocol
-    if protocol is None:
-        known = log.header.protocol
-        if known is None:
-            raise CliError(
-                f"{path} does not say which protocol it holds; type --protocol NAME "
-                "or --protocol auto"
-            )
-        return check_protocol(known)
-    return protocol
+    if status == _contract.OK and stats.samples == 0:
+        say(f"no sample decoded from {args.label}")
+        if stats.bytes > 0 and (stats.frames == 0 or parser.advice()):
+            # no frame at all, or frames without a sample that the parser can explain
+            for line in no_frame_hints(protocol, stats, parser, "read", "wrong --protocol?"):
+                say(line)
+        status = _contract.FAILURE
+    return status
 
 
 def _recorded_parser_options(log, protocol: str) -> list[str]:

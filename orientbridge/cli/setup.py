@@ -7,32 +7,30 @@ import argparse
 import math
 import sys
 
+from orientbridge.cli._contract import IMU_SOURCE, USAGE
 from orientbridge.cli._io import (
     AUTO,
     baud_argument,
     check_baud,
     check_protocol,
     check_record_path,
+    detect_source,
     number_argument,
     port_hint,
-    resolve_port_protocol,
     say,
+    setup_message,
+    setup_status,
 )
 from orientbridge.cli.common import CliError
 from orientbridge.protocols.setups import (
     OUTPUTS,
     BadRequest,
-    BaudNotHeard,
-    DeviceRefused,
     SetupError,
     SetupRequest,
 )
 
 #: ``--setup`` keys (binding) and what they take.
 SETUP_KEYS = {"rate": "HZ", "outputs": "LIST"}
-#: exit statuses (docs/cli.md): a refusal before anything is done, a device that answered
-#: "no" or could not be moved, an IMU port or device that will not open or does not answer
-USAGE, FAILURE, IMU_SOURCE = 2, 1, 4
 
 
 def register(subparsers) -> None:
@@ -83,6 +81,7 @@ def register(subparsers) -> None:
         metavar="FILE",
         help="record the conversation, both directions (.oblog; replay:// plays it back)",
     )
+    p.add_argument("--force", action="store_true", help="let --record overwrite an existing FILE")
     p.add_argument(
         "--timeout",
         type=number_argument(float, "--timeout", "0.5"),
@@ -98,15 +97,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def setup_status(exc: SetupError) -> int:
-    """The exit status of a failed set-up (docs/cli.md)."""
-    if isinstance(exc, BadRequest):
-        return USAGE
-    if isinstance(exc, (DeviceRefused, BaudNotHeard)):
-        return FAILURE
-    return IMU_SOURCE  # the port would not open, the device did not answer
-
-
 def run(args) -> int:
     from orientbridge.setup import PortUnavailable, check_request, setup
 
@@ -120,7 +110,7 @@ def run(args) -> int:
     if args.retries is not None and args.retries < 0:
         raise CliError(f"bad --retries {args.retries}; type 0 or more, e.g. --retries 2")
     if args.record is not None:
-        check_record_path(args.record)
+        check_record_path(args.record, args.force)
     try:
         request = SetupRequest(
             rate=args.rate, outputs=args.outputs, baud=args.baud, save=args.save, query=args.query
@@ -135,7 +125,9 @@ def run(args) -> int:
         raise CliError(str(exc), status=USAGE) from None
     port_baud = args.port_baud
     if protocol == AUTO or port_baud == AUTO:
-        protocol, port_baud = resolve_port_protocol(args.port, protocol, port_baud)
+        protocol, port_baud, sniffed = detect_source(args.port, protocol, port_baud)
+        if sniffed is not None:
+            sniffed.close()  # the set-up opens the port itself, at the rate found
     try:
         report = setup(
             args.port,
@@ -153,7 +145,8 @@ def run(args) -> int:
     except PortUnavailable as exc:
         raise CliError(f"{exc}; {port_hint(args.port)}", status=IMU_SOURCE) from None
     except SetupError as exc:
-        raise CliError(str(exc), status=setup_status(exc)) from None
+        message = setup_message(exc, "--port-baud", auto=True)
+        raise CliError(message, status=setup_status(exc)) from None
     for note in report.notes:
         say(note)
     if report.config is not None:

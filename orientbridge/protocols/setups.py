@@ -149,7 +149,9 @@ class DeviceSetup:
                     f"it can send: {', '.join(cls.outputs) or 'nothing settable'}"
                 )
         if request.save and not cls.can_save:
-            raise BadRequest(f"{cls.protocol} cannot save its settings: {cls.save_note}")
+            raise BadRequest(
+                f"{cls.protocol} cannot save its settings: {cls.save_note}; leave out --save"
+            )
         if request.baud is not None:
             if not cls.bauds:
                 raise BadRequest(

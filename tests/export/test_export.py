@@ -116,7 +116,7 @@ def test_refusals_say_what_to_type(xsens_log, tmp_path, capsys):
     assert status == 2 and "does not exist" in res.err
     missing = tmp_path / "none.oblog"
     status, res = run(capsys, "export", missing, "--protocol", "xsens", "-o", tmp_path / "x.csv")
-    assert status == 2 and "no such log file" in res.err
+    assert status == 4 and "no such log file" in res.err  # the source (docs/cli.md)
     status, res = run(capsys, "export", xsens_log, "-o", tmp_path / "x.csv", "--euler", "ZZX")
     assert status == 2 and "--euler ZYX" in res.err
     raw = tmp_path / "capture.bin"  # a raw capture names no protocol: say how to give one
@@ -126,7 +126,8 @@ def test_refusals_say_what_to_type(xsens_log, tmp_path, capsys):
     status, res = run(capsys, "plot", raw, "-o", tmp_path / "x.png")
     assert status != 0 and "--protocol NAME or --protocol auto" in res.err
     status, res = run(capsys, "export", xsens_log, "--protocol", "um7", "-o", tmp_path / "u.csv")
-    assert status == 0 and "wrong --protocol? (--protocol auto finds out)" in res.err
+    # no sample decoded is a failure (docs/cli.md), said with the advice
+    assert status == 1 and "wrong --protocol? (--protocol auto finds out)" in res.err
     # a tf from a frame to itself, or to a nameless frame, is one Foxglove cannot place
     out = tmp_path / "x.mcap"
     for frames in (["--frame-id", "world"], ["--parent-frame", ""], ["--frame-id", " "]):

@@ -30,7 +30,7 @@ FOLLOW = ["follow", "--imu-port", IMU, "--protocol", "xsens", "--servo-port", SE
         (["goto", "--servo-port", "dxlsim://?ids=3,4", "--quat", "1,0,0,0"], 3, "[pan] id"),
         ([*FOLLOW, "--imu-baud", "0"], 2, "--imu-baud must be a positive rate"),
         ([*FOLLOW, "--duration", "-1"], 2, "--duration must be > 0"),
-        ([*FOLLOW[:3], "--protocol", "nosuch", "--servo-port", SERVOS], 2, "known protocols"),
+        ([*FOLLOW[:3], "--protocol", "nosuch", "--servo-port", SERVOS], 2, "xsens (Xsens MTi"),
         (["demo", "--duration", "0"], 2, "e.g. --duration 5"),
         ([*FOLLOW, "--mode", "stabilize"], 2, "needs the world target to hold: --look-at X,Y,Z"),
         ([*FOLLOW, "--look-at", "1,0,0"], 2, "--look-at is a stabilize target: add --mode"),
@@ -51,7 +51,7 @@ FOLLOW = ["follow", "--imu-port", IMU, "--protocol", "xsens", "--servo-port", SE
                 "--servo-port",
                 SERVOS,
             ],
-            3,
+            4,  # the IMU port, not the servo bus (docs/cli.md)
             "orientbridge ports",
         ),
     ],
@@ -85,9 +85,7 @@ def test_bad_gimbal_files_are_refused_before_the_bus_is_touched(tmp_path, capsys
     [(["demo", "--rig", "4axis"], "'2axis', '3axis'"), (["demo", "--mode", "x"], "'stabilize'")],
 )
 def test_demo_names_its_rigs_and_modes(capsys, argv, message):
-    with pytest.raises(SystemExit) as exit_:
-        main(argv)
-    assert exit_.value.code == 2
+    assert main(argv) == 2  # argparse's refusal, as the contract's usage status
     assert message in capsys.readouterr().err
 
 

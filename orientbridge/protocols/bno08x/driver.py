@@ -6,6 +6,7 @@ from __future__ import annotations
 import struct
 import time
 from collections.abc import Callable
+from typing import ClassVar
 
 from orientbridge.protocols.bno08x.shtp import (
     CH_CONTROL,
@@ -64,6 +65,16 @@ class Bno08xShtpDriver:
     `DeviceNotResponding`; ``close()`` disables the reports again. Host-to-sensor bytes are
     spaced ``byte_gap_s`` apart, as the BNO08x UART requires (>= 100 us).
     """
+
+    option_help: ClassVar[dict[str, str]] = {
+        "report": "report to enable, by name or id (default rotation_vector)",
+        "rate_hz": "reports per second",
+        "interval_us": "report interval in microseconds (instead of rate_hz)",
+        "imu": "also enable accelerometer, gyroscope and magnetometer",
+        "timeout_s": "seconds without a sample before re-enabling",
+        "max_retries": "silent timeouts in a row before the device counts as not answering",
+        "byte_gap_s": "seconds between bytes sent (the BNO08x UART needs >= 100 us)",
+    }
 
     def __init__(
         self,

@@ -82,6 +82,7 @@ class MipSetup(DeviceSetup):
     def __init__(self, link) -> None:
         super().__init__(link)
         self._idled = False
+        self._idle_sent = False  # Set to Idle went out (acknowledged or not)
         self._legacy_streams = False  # a Generation 5 unit: streams by their legacy ids
 
     @classmethod
@@ -144,6 +145,7 @@ class MipSetup(DeviceSetup):
         self.send(cmd.DATASTREAM, bytes((cmd.APPLY, legacy, 1)), f"{what} (legacy id {legacy})")
 
     def _idle(self) -> None:
+        self._idle_sent = True
         self.send(cmd.SET_IDLE, b"", "Set to Idle")
         self._idled = True
 
@@ -253,6 +255,8 @@ class MipSetup(DeviceSetup):
         if self._idled:
             self._idled = False
             self.send(cmd.RESUME, b"", "Resume")
+        elif self._idle_sent:  # unacknowledged (Ctrl-C, no answer): it may have idled all the same
+            self.link.send(cmd.command(cmd.RESUME))
 
 
 def _acked(which: tuple[int, int]):
