@@ -30,15 +30,9 @@ from orientbridge.logs.base import (
     LogWriter,
     Record,
 )
-from orientbridge.logs.oblog import (
-    GzipOblogReader,
-    OblogReader,
-    OblogWriter,
-    is_gzip_oblog,
-    is_oblog,
-    new_header,
-)
-from orientbridge.logs.raw import GzipRawReader, RawReader, RawWriter
+from orientbridge.logs.gz import GzipOblogReader, GzipRawReader, is_gzip_oblog
+from orientbridge.logs.oblog import OblogReader, OblogWriter, is_oblog, new_header
+from orientbridge.logs.raw import RawReader, RawWriter
 
 __all__ = [
     "DIRECTIONS",

@@ -18,8 +18,6 @@ resynchronises on the next SYNC whose record checks out. See firmware_protocols/
 
 from __future__ import annotations
 
-import gzip
-import io
 import json
 import os
 import struct
@@ -428,45 +426,3 @@ def _valid_run(buf: bytes, pos: int) -> tuple[RecordBlock | None, int]:
     data = b"".join([buf[a:b] for a, b in zip(heads, (stops - 4).tolist(), strict=True)])
     block = RecordBlock(data, bounds, head["kind"][at].astype(np.uint8), head["t_ns"][at])
     return block, int(stops[-1])
-
-
-def gunzip_prefix(path: str | os.PathLike) -> tuple[bytes, bool]:
-    """The decompressed bytes of a gzip file, as far as they go; True if it was cut short."""
-    with open(path, "rb") as f:
-        packed = f.read()
-    out = bytearray()
-    while packed:
-        inflater = zlib.decompressobj(16 + zlib.MAX_WBITS)
-        try:
-            out += inflater.decompress(packed)
-        except zlib.error:
-            return bytes(out), True
-        if not inflater.eof:
-            return bytes(out), True
-        packed = inflater.unused_data  # gzip allows several members
-    return bytes(out), False
-
-
-class GzipOblogReader(OblogReader):
-    """A gzip-compressed ``.oblog`` (``.oblog.gz``); a cut-short archive reads up to the cut."""
-
-    def __init__(self, path: str | os.PathLike):
-        self._data, cut = gunzip_prefix(path)
-        super().__init__(path)
-        if cut:
-            self.damage.append(LogDamage(self.size, 0, "damaged tail: gzip stream cut short"))
-
-    def _measure(self) -> int:
-        return len(self._data)
-
-    def _open(self):
-        return io.BytesIO(self._data)
-
-
-def is_gzip_oblog(path: str | os.PathLike) -> bool:
-    """True when ``path`` is gzip whose content starts with the ``.oblog`` magic."""
-    try:
-        with gzip.open(path, "rb") as f:
-            return f.read(len(MAGIC)) == MAGIC
-    except (OSError, EOFError):
-        return False

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 
-from orientbridge.logs.base import RX, LogDamage, LogHeader, LogReader, LogWriter, Record
+from orientbridge.logs.base import RX, LogHeader, LogReader, LogWriter, Record
 
 #: Bytes per record when a raw capture is read (the size of one port read, roughly).
 CHUNK = 4096
@@ -59,25 +59,3 @@ class RawWriter(LogWriter):
     def close(self) -> None:
         if not self._file.closed:
             self._file.close()
-
-
-class GzipRawReader(RawReader):
-    """A gzip-compressed raw capture (``.bin.gz``), decompressed as far as it goes."""
-
-    def __init__(self, path: str | os.PathLike, chunk: int = CHUNK):
-        from orientbridge.logs.oblog import gunzip_prefix
-
-        self._data, cut = gunzip_prefix(path)
-        super().__init__(path, chunk)
-        if cut:
-            self.damage.append(LogDamage(self.size, 0, "damaged tail: gzip stream cut short"))
-
-    def _measure(self) -> int:
-        return len(self._data)
-
-    def __iter__(self) -> Iterator[Record]:
-        self.offset = 0
-        for i in range(0, len(self._data), self.chunk):
-            block = self._data[i : i + self.chunk]
-            self.offset += len(block)
-            yield Record(None, RX, block)

@@ -74,3 +74,27 @@ def test_memory_does_not_grow_with_the_log(logs, suffix, what, tmp_path, monkeyp
     short = peak(lambda: run(logs["short", suffix]))
     long = peak(lambda: run(logs["long", suffix]))
     assert long < short * 1.10 + (256 << 10), f"{what}: {short} -> {long} bytes"
+
+
+def _gzipped(path, folder):
+    import gzip
+
+    out = folder / f"{path.name}.gz"
+    if not out.exists():
+        with open(path, "rb") as f, gzip.open(out, "wb", compresslevel=1) as g:
+            while block := f.read(1 << 20):
+                g.write(block)
+    return out
+
+
+@pytest.mark.parametrize("suffix", [".oblog", ".bin"])
+def test_a_gzipped_log_is_read_in_flat_memory(logs, suffix, tmp_path_factory, monkeypatch):
+    """A ``.gz`` log is decompressed as it is read: memory does not follow its length."""
+    monkeypatch.setattr(chunks, "CHUNK_BYTES", CHUNK)
+    monkeypatch.setattr("orientbridge.plot.summary.RAW_LIMIT", 1000)
+    folder = tmp_path_factory.mktemp("gz")
+    short = _gzipped(logs["short", suffix], folder)
+    long = _gzipped(logs["long", suffix], folder)
+    first = peak(lambda: plot_summary(short))
+    second = peak(lambda: plot_summary(long))
+    assert second < first * 1.10 + (256 << 10), f"{first} -> {second} bytes"
