@@ -37,7 +37,7 @@ from orientbridge.export.chunks import Chunk, LogChunks
 from orientbridge.export.writer import ChunkWriter, WriteOptions
 from orientbridge.extras import require
 from orientbridge.logs import NOTE
-from orientbridge.output.columns import jsonl_text, records_text, rows
+from orientbridge.output.columns import jsonl_text, records_text, rows, weave
 from orientbridge.output.records import sample_record
 
 TOPIC_TF = "/orientbridge/tf"
@@ -203,6 +203,7 @@ _MESSAGE_HEAD = np.dtype(
     [("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("seq", "<u4"), ("log", "<u8"),
      ("pub", "<u8")]
 )  # fmt: skip
+_HEAD_BYTES = np.dtype((np.void, _MESSAGE_HEAD.itemsize))
 
 
 def _string(text: str) -> bytes:
@@ -231,10 +232,8 @@ def messages_blob(channels, sequences, times, datas: list[bytes]) -> tuple[bytes
     size = lengths + _MESSAGE_HEAD.itemsize
     starts = np.zeros(n, dtype=np.int64)
     np.cumsum(size[:-1], out=starts[1:])
-    heads = head.tobytes()
-    width = _MESSAGE_HEAD.itemsize
     parts: list[bytes] = [b""] * (2 * n)
-    parts[0::2] = [heads[k : k + width] for k in range(0, n * width, width)]
+    parts[0::2] = head.view(_HEAD_BYTES).tolist()  # one bytes object per head, made in C
     parts[1::2] = datas
     return b"".join(parts), starts
 
@@ -367,10 +366,6 @@ SCHEMAS = (FRAME_TRANSFORM_SCHEMA, POSE_IN_FRAME_SCHEMA, SAMPLE_SCHEMA, RAW_SCHE
 _RAW_TEMPLATE = b'{"timestamp":{"sec":%s,"nsec":%s},"direction":"%s","length":%s,"data":"%s"}'
 
 
-def _escape(text: bytes) -> bytes:
-    return text.replace(b"%", b"%%")
-
-
 class McapWriter(ChunkWriter):
     """The log as MCAP for Foxglove (see the module docstring), chunk by chunk."""
 
@@ -384,17 +379,20 @@ class McapWriter(ChunkWriter):
         for k, (topic, schema) in enumerate(zip(TOPICS, SCHEMAS, strict=True)):
             self.file.schema(k + 1, schema["title"], _dumps(schema))
             self.file.channel(k, k + 1, topic)
-        parent = _escape(json.dumps(options.parent_frame).encode())
-        child = _escape(json.dumps(options.child_frame).encode())
+        parent = json.dumps(options.parent_frame).encode()
+        child = json.dumps(options.child_frame).encode()
+        stamp = (b'{"timestamp":{"sec":', b',"nsec":')  # then the pieces of sec and nsec
+        #: the constant text of the FrameTransform and PoseInFrame messages around their
+        #: sec, nsec, x, y, z and w (in this order), as the JSON encoder writes their dicts
         self._tf = (
-            b'{"timestamp":{"sec":%s,"nsec":%s},"parent_frame_id":' + parent
-            + b',"child_frame_id":' + child + b',"translation":{"x":0.0,"y":0.0,'
-            b'"z":0.0},"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}'
+            *stamp, b'},"parent_frame_id":' + parent + b',"child_frame_id":' + child
+            + b',"translation":{"x":0.0,"y":0.0,"z":0.0},"rotation":{"x":',
+            b',"y":', b',"z":', b',"w":', b"}}\n",
         )  # fmt: skip
         self._pose = (
-            b'{"timestamp":{"sec":%s,"nsec":%s},"frame_id":' + parent
-            + b',"pose":{"position":{"x":0.0,"y":0.0,"z":0.0},'
-            b'"orientation":{"x":%s,"y":%s,"z":%s,"w":%s}}}'
+            *stamp, b'},"frame_id":' + parent
+            + b',"pose":{"position":{"x":0.0,"y":0.0,"z":0.0},"orientation":{"x":',
+            b',"y":', b',"z":', b',"w":', b"}}}\n",
         )  # fmt: skip
 
         # messages not written yet: samples at the latest time read (a record read later at
@@ -426,12 +424,21 @@ class McapWriter(ChunkWriter):
             times = [None] * n if t is None else t.tolist()
             records = [sample_record(s, x) for s, x in zip(samples, times, strict=True)]
             imu = records_text(records).split(b"\n")[:-1]
-        sec, nsec = rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)
-        x, y, z, w = (rows(q[:, k]) for k in (1, 2, 3, 0))
-        parts = list(zip(sec, nsec, x, y, z, w, strict=True))
-        tf = map(self._tf.__mod__, parts)
-        pose = map(self._pose.__mod__, parts)
-        return ns, [m for trio in zip(tf, pose, imu, strict=True) for m in trio]
+        cols = [rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)]
+        cols += [rows(q[:, k]) for k in (1, 2, 3, 0)]
+        tf, pose = (self._messages(n, texts, cols) for texts in (self._tf, self._pose))
+        out: list[bytes] = [b""] * (3 * n)
+        out[0::3], out[1::3], out[2::3] = tf, pose, imu
+        return ns, out
+
+    @staticmethod
+    def _messages(n: int, texts: tuple[bytes, ...], cols: list[list[bytes]]) -> list[bytes]:
+        """The n messages woven from constant ``texts`` and the columns' pieces (each text
+        ends in a newline, which JSON text holds nowhere else: the lines are the messages)."""
+        parts: list = [texts[0]]
+        for col, text in zip(cols, texts[1:], strict=True):
+            parts += [col, text]
+        return b"".join(weave(n, parts)).split(b"\n")[:-1]
 
     def _flush(self, ns, messages, events, final: bool) -> None:
         """Write what is settled of the held and the new messages; hold the rest.
@@ -465,10 +472,10 @@ class McapWriter(ChunkWriter):
              np.array([e[1] for e in events], dtype=np.int64))
         )  # fmt: skip
         times = np.concatenate((np.repeat(ns, 3), ev_times))
-        every = messages + [e[2] for e in events]
+        every = np.array(messages + [e[2] for e in events], dtype=object)
         for k in range(0, len(order), MESSAGES_PER_CHUNK):  # MCAP chunks of about 1 MB
             part = order[k : k + MESSAGES_PER_CHUNK]
-            self.file.chunk(channels[part], times[part], [every[i] for i in part.tolist()])
+            self.file.chunk(channels[part], times[part], every[part].tolist())
 
     def _events(self, chunk: Chunk) -> list[tuple[int, int, bytes]]:
         """(log time ns, channel, message) of the chunk's raw records and notes, in time order
