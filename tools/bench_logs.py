@@ -124,6 +124,7 @@ def decoder_seconds(path: Path, protocol: str) -> float | None:
 
 
 def bench_log(path: Path, protocol: str, samples: int, commands, out: Path) -> list[tuple]:
+    LOAD[:] = [os.getloadavg()[0]]
     cat = cat_seconds(path)
     decoder = decoder_seconds(path, protocol)
     rows = []
@@ -133,7 +134,12 @@ def bench_log(path: Path, protocol: str, samples: int, commands, out: Path) -> l
         rows.append((name, took, samples / took, rss, cat, decoder, wall))
         for suffix in (".csv", ".jsonl", ".parquet", ".mcap", ".png"):
             Path(f"{out}{suffix}").unlink(missing_ok=True)
+    LOAD.append(os.getloadavg()[0])
     return rows
+
+
+#: the machine's 1-minute load average when a log's commands started and when they ended
+LOAD: list[float] = []
 
 
 def print_rows(title: str, path: Path, samples: int, rows) -> None:
@@ -142,7 +148,7 @@ def print_rows(title: str, path: Path, samples: int, rows) -> None:
     anchor = f"cat {size:.0f} MB: {cat:.2f} s CPU"
     if decoder is not None:
         anchor += f"; batch decoder alone: {decoder:.2f} s ({samples / decoder / 1e6:.2f} M/s)"
-    print(f"\n{title}: {samples} samples, {anchor}")
+    print(f"\n{title}: {samples} samples, {anchor}; load average {LOAD[0]:.1f} -> {LOAD[-1]:.1f}")
     print(f"  {'command':<16} {'CPU s':>7} {'wall s':>7} {'samples/s':>11} {'x cat':>7} "
           f"{'x decoder':>9} {'peak RSS MB':>11}  target")  # fmt: skip
     for name, took, rate, rss, cat, decoder, wall in rows:
