@@ -20,6 +20,7 @@ from orientbridge.output.records import csv_columns
 from orientbridge.rotation import gimbal_margin, quat_to_euler
 
 _VECTORS = ("accel", "gyro", "mag")
+_TEXTS = ("device_euler_seq", "protocol")  #: the dictionary-encoded string columns
 
 
 class ParquetWriter(ChunkWriter):
@@ -68,9 +69,12 @@ class ParquetWriter(ChunkWriter):
         self.rows += n
 
     def _open(self):
+        # dictionary pages for the texts only: tried on every float column (pyarrow's
+        # default), they cost 60 % of the writing time and make the file larger
         return self._pq.ParquetWriter(
-            self._out, self.schema, compression="zstd", compression_level=1
-        )
+            self._out, self.schema, compression="zstd", compression_level=1,
+            use_dictionary=list(_TEXTS),
+        )  # fmt: skip
 
     def _table(self, chunk: Chunk):
         pa = self.pa
