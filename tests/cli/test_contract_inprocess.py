@@ -104,3 +104,18 @@ def test_force_over_a_split_recording_replaces_all_its_parts(tmp_path, capsys):
     ]
     assert main(["replay", *parts, "--format", "jsonl"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 1201
+
+
+def test_plot_and_export_detect_a_raw_captures_protocol(tmp_path, capsys):
+    """--protocol auto on a raw capture (no header to name it): detected from its bytes, as
+    replay does, for the derived files too."""
+    from orientbridge.imusim.synth_log import write_synth_log
+
+    raw = tmp_path / "capture.bin"
+    write_synth_log(raw, "witmotion", 2.0, 50.0)
+    assert main(["plot", str(raw), "--protocol", "auto", "-o", str(tmp_path / "p.png")]) == 0
+    err = capsys.readouterr().err
+    assert "detected witmotion" in err and (tmp_path / "p.png").stat().st_size > 0
+    assert main(["export", str(raw), "--protocol", "auto", "-o", str(tmp_path / "e.jsonl")]) == 0
+    assert "detected witmotion" in capsys.readouterr().err
+    assert len((tmp_path / "e.jsonl").read_text().splitlines()) > 50
