@@ -307,7 +307,7 @@ def detect_source(port: str, protocol, baud, *, candidates=None):
     what it sent (a `Sniffed`, fed to the reader and the recording first: nothing is lost).
     ``protocol``: None or ``auto``, a name, or a resolved protocol (only its rate is detected).
 
-    Returns (protocol, baud, sniffed): the protocol as given, or the detected one's name;
+    Returns (protocol, baud, sniffed): the protocol as given, or the detected one resolved;
     sniffed is None when nothing needed detecting.
     """
     if protocol != AUTO and baud != AUTO:
@@ -325,7 +325,7 @@ def detect_source(port: str, protocol, baud, *, candidates=None):
     except (OSError, ValueError) as exc:
         raise imu_port_error(port, exc) from None
     say(found.reason)
-    return found.protocol, found.baudrate, sniffed
+    return found.resolved, found.baudrate, sniffed
 
 
 def open_imu(
@@ -442,10 +442,11 @@ def open_source_log(path: str | list[str]):
     return log
 
 
-def log_protocol(log, path: str, protocol: str | None) -> str:
+def log_protocol(log, path: str, protocol: str | None):
     """The protocol to decode ``log`` with: ``--protocol`` as given, detected from its first
-    received bytes (``auto``; FAILURE if nothing fits), or the one its header names (USAGE,
-    with the real cause, when it names none)."""
+    received bytes (``auto``, resolved; FAILURE if nothing fits), or the one its header names
+    (USAGE, with the real cause, when it names none). A name or a `ResolvedProtocol`: the
+    caller resolves it once (`orientbridge.protocols.resolve` returns a resolved one as is)."""
     from orientbridge.logs import RX
     from orientbridge.logs.diagnosis import missing_protocol
 
@@ -470,7 +471,7 @@ def log_protocol(log, path: str, protocol: str | None) -> str:
             )
             raise CliError(f"{exc}{hint}", status=FAILURE) from None
         say(found.reason)
-        return found.protocol
+        return found.resolved
     if protocol is not None:
         return protocol
     known = log.header.protocol

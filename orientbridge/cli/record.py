@@ -153,7 +153,7 @@ def _detect_or_raw(args, path: str, deadline: float | None) -> int:
         raise imu_port_error(args.port, exc) from None
     say(found.reason)
     reader = open_imu(
-        args.port, found.protocol, found.baudrate, record=path, sniffed=sniffed, split=args.split
+        args.port, found.resolved, found.baudrate, record=path, sniffed=sniffed, split=args.split
     )
     return _record_decoded(reader, path, deadline, args)
 

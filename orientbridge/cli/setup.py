@@ -126,6 +126,7 @@ def run(args) -> int:
     port_baud = args.port_baud
     if protocol == AUTO or port_baud == AUTO:
         protocol, port_baud, sniffed = detect_source(args.port, protocol, port_baud)
+        protocol = str(protocol)  # the set-up families go by name
         if sniffed is not None:
             sniffed.close()  # the set-up opens the port itself, at the rate found
     try:

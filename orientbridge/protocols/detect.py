@@ -20,6 +20,7 @@ would otherwise "fit" random bytes now and then.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -79,12 +80,14 @@ class Candidate:
 
 @dataclass(frozen=True, slots=True)
 class Detection:
-    """The chosen protocol, its confidence, every candidate (best first) and a reason to print."""
+    """The chosen protocol (its name; ``resolved``: the candidate's resolved protocol, to hand
+    down as it is), its confidence, every candidate (best first) and a reason to print."""
 
     protocol: str
     confidence: float
     candidates: tuple[Candidate, ...]
     baudrate: int | None = None
+    resolved: ResolvedProtocol | None = None
 
     @property
     def reason(self) -> str:
@@ -136,7 +139,8 @@ def detect(
     tie_margin: float = 0.05,
 ) -> Detection:
     """The protocol of ``data``; DetectionError when nothing fits or two fit equally well."""
-    candidates = rank(data, protocols)
+    chosen = _chosen(protocols)
+    candidates = rank(data, chosen)
     if not candidates or candidates[0].valid_frames == 0:
         raise DetectionError(
             f"no protocol fits the {len(data)} bytes (no known protocol found a valid frame; "
@@ -161,7 +165,8 @@ def detect(
             f"ambiguous stream, several protocols fit equally well ({listed}); "
             f"choose one with --protocol {best.protocol} or --protocol {rivals[0].protocol}"
         )
-    return Detection(best.protocol, best.confidence, tuple(candidates))
+    resolved = next(r for r in chosen if r.name == best.protocol)
+    return Detection(best.protocol, best.confidence, tuple(candidates), resolved=resolved)
 
 
 def sniff(port, seconds: float, max_bytes: int = 1 << 16) -> bytes:
@@ -314,7 +319,7 @@ def detect_open(
                 if closest is None or top.confidence > closest[0].confidence:
                     closest = (top, rate)
                 continue
-            found = Detection(found.protocol, found.confidence, found.candidates, rate)
+            found = dataclasses.replace(found, baudrate=rate)
             if best is None or found.confidence > best[0].confidence:
                 if best is not None:
                     best[1].close()

@@ -55,7 +55,7 @@ def test_a_resolved_protocol_is_never_looked_up_again(recorded, tmp_path, monkey
     assert len(samples) == 101 and reader.protocol == "xsens"
     with open_log(recorded) as log:
         data = b"".join(r.data for r in log if r.direction == RX)
-    assert detect(data, [xsens]).protocol == "xsens"
+    assert detect(data, [xsens]).resolved is xsens  # handed back as it is, to pass on
     with LogChunks(again, xsens) as chunks:
         assert sum(len(chunk) for chunk in chunks) == 101
 
