@@ -135,20 +135,34 @@ def held_port():
 
 
 @pytest.fixture
-def full_disk(tmp_path):
-    """A 64 KiB tmpfs (root only): what a recording meets when the disk fills up."""
+def small_disks(tmp_path):
+    """``make(name)`` mounts a 64 KiB tmpfs at ``tmp_path / name`` (root only) and returns it:
+    what a recording meets when the disk fills up; all are unmounted after the test."""
     if os.geteuid() != 0:
         pytest.skip("the disk-full cases mount a small tmpfs, which needs root")
-    where = tmp_path / "full"
-    where.mkdir()
-    done = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(where)],
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here ({done.stderr.strip()})")
+    mounted = []
+
+    def make(name: str):
+        where = tmp_path / name
+        where.mkdir()
+        done = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(where)],
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here ({done.stderr.strip()})")
+        mounted.append(where)
+        return where
+
     try:
-        yield where
+        yield make
     finally:
-        subprocess.run(["umount", "-l", str(where)], capture_output=True)
+        for where in mounted:
+            subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+@pytest.fixture
+def full_disk(small_disks):
+    """A 64 KiB tmpfs (root only): what a recording meets when the disk fills up."""
+    return small_disks("full")

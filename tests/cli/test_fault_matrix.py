@@ -642,11 +642,13 @@ def test_a_slow_reader_of_stdout_gets_every_line(logs):
     assert int(counted.stdout) == 6000  # 60 s at 100 Hz, every line
 
 
-def test_a_full_disk_ends_the_recording_in_one_line_and_it_replays(full_disk, logs):
+def test_a_full_disk_ends_the_recording_in_one_line_and_it_replays(full_disk, small_disks, logs):
     """ENOSPC in the middle of a recording: `disk full: FILE keeps N records (T s)`, status 1,
     and FILE holds those N records, readable up to where the disk ran out."""
     recorded = full_disk / "r.oblog"
-    streamed = full_disk / "s.oblog"
+    # a disk of its own: the two recordings run at once, and on one shared disk the later one
+    # could find it full before its first record
+    streamed = small_disks("full-stream") / "s.oblog"
     cases = [
         Case(
             "record to a full disk",
@@ -675,7 +677,7 @@ def test_a_full_disk_ends_the_recording_in_one_line_and_it_replays(full_disk, lo
             err_has=("No space left",),
         ),
     ]
-    failures = run_cases(cases[:2], 2)  # one at a time per file; the disk is shared
+    failures = run_cases(cases[:2], 2)
     failures += run_cases(cases[2:], 1)
     for case, path in zip(cases[:2], (recorded, streamed), strict=True):
         found = DISK_FULL.search(case.result.err)
