@@ -13,7 +13,9 @@ log or simulation started, so replayed samples keep their recorded times at any 
 
 from __future__ import annotations
 
+import collections
 import contextlib
+import errno
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -22,13 +24,28 @@ import serial
 
 from orientbridge.logs import NOTE, RX, TX, LogWriter, create_log
 from orientbridge.ports import open_port
-from orientbridge.protocols import Sample, get_parser
+from orientbridge.protocols import ResolvedProtocol, Sample, resolve
 
-__all__ = ["PortGone", "SampleReader", "backoff_delays"]
+__all__ = ["PortGone", "RecordingFull", "SampleReader", "backoff_delays"]
 
 
 class PortGone(ConnectionError):
     """The port vanished mid-stream (unplugged, closed by the device); the recording is intact."""
+
+
+class RecordingFull(OSError):
+    """The recording's disk (or quota) is full. ``path`` keeps ``records`` whole records,
+    ``seconds`` of the stream; it replays up to there. The reader goes on without recording."""
+
+    def __init__(self, path: str, records: int, seconds: float, cause: OSError):
+        super().__init__(cause.errno, cause.strerror or str(cause))
+        self.path = str(path)
+        self.records = records
+        self.seconds = seconds
+
+
+#: errors of a recording that cannot grow any more
+FULL_ERRNOS = {errno.ENOSPC, errno.EFBIG, getattr(errno, "EDQUOT", errno.ENOSPC)}
 
 
 def backoff_delays(initial: float = 0.5, factor: float = 2.0, maximum: float = 10.0) -> Iterator:
@@ -57,33 +74,37 @@ class _RecordingPort:
 class SampleReader:
     """Samples of protocol ``protocol`` from port ``port`` (device path or pyserial URL).
 
-    ``baudrate`` defaults to the protocol's ``default_baud``; ``record`` is a log path
-    (``.oblog`` native, ``.bin`` raw rx bytes); ``driver_options`` go to the protocol's
-    ``driver_class`` (polled devices); ``header_extra`` is stored in the recording's header
-    (the CLI keeps the ``--option`` entries there); ``record_split`` ({"split_bytes": N,
-    "split_seconds": S}) splits the recording into ``run_000.oblog``, ...; other keyword options
-    configure the parser.
+    ``protocol``: a `ResolvedProtocol` (as the command line hands it down) or its name, resolved
+    here; ``self.protocol`` is its name, ``self.resolved`` the resolved protocol. ``baudrate``
+    defaults to the protocol's ``default_baud``; ``record`` is a log path (``.oblog`` native,
+    ``.bin`` raw rx bytes); ``driver_options`` go to the protocol's ``driver_class`` (polled
+    devices); ``header_extra`` is stored in the recording's header (the CLI keeps the
+    ``--option`` entries there); ``record_split`` ({"split_bytes": N, "split_seconds": S})
+    splits the recording into ``run_000.oblog``, ...; other keyword options configure the
+    parser. ``sniffed`` (`orientbridge.protocols.detect.Sniffed`) hands over the port that
+    detection opened and the bytes it read, which are decoded and recorded first: none is lost.
     """
 
     def __init__(
         self,
         port: str,
-        protocol: str,
+        protocol: str | ResolvedProtocol,
         baudrate: int | None = None,
         record: str | os.PathLike | None = None,
         *,
         driver_options: dict | None = None,
         header_extra: dict | None = None,
+        sniffed=None,
         setup=None,
         record_split: dict | None = None,
         **parser_options,
     ):
         self.url = str(port)
-        self.protocol = protocol
-        self.parser = get_parser(protocol, **parser_options)
-        cls = type(self.parser)
-        self.baudrate = int(baudrate or cls.default_baud)
-        self.driver_class = getattr(cls, "driver_class", None)
+        self.resolved = resolved = resolve(protocol)
+        self.protocol = resolved.name
+        self.parser = resolved.parser(**parser_options)
+        self.baudrate = int(baudrate or resolved.default_baud)
+        self.driver_class = resolved.driver_class
         self.driver_options = dict(driver_options or {})
         self.driver = None
         #: a `protocols.setups.SetupRequest` run on the port each time it opens (``--setup``)
@@ -95,13 +116,23 @@ class SampleReader:
         self.finished = False  # a finite source (replay without loop) has ended
         self.t0_ns = time.monotonic_ns()
         self._last_t: int | None = None
-        self._open_port()
+        self._recorded_records = 0  # whole records written, and the time of the last one
+        self._recorded_t_ns: int | None = None
+        #: chunks (t_ns, bytes) read before this reader existed (detection), fed first
+        self._pending: collections.deque = collections.deque()
+        if sniffed is not None:  # the port detection left open, and what it read meanwhile
+            self.port, sniffed.port = sniffed.port, None
+            self.timed = hasattr(self.port, "read_chunk")
+            self.t0_ns = sniffed.t0_ns
+            self._pending.extend(sniffed.chunks)
+        else:
+            self._open_port()
         try:
             if record is not None:
                 self.recorder = create_log(
                     record,
                     **(record_split or {}),
-                    protocol=protocol,
+                    protocol=resolved.name,
                     baud=self.baudrate,
                     port=self.url,
                     extra=dict(header_extra or {}),
@@ -147,7 +178,7 @@ class SampleReader:
             return
         link = Link(
             self.port,
-            get_parser(self.protocol),
+            self.resolved.parser(),
             on_tx=lambda data: self._record(TX, data, None),
             on_rx=lambda t_ns, data: self._record(RX, data, t_ns),
             timeout=family.timeout,
@@ -240,6 +271,25 @@ class SampleReader:
         """The parser's counters (`orientbridge.protocols.ParserStats`)."""
         return self.parser.stats
 
+    @property
+    def stall_hint(self) -> str:
+        """What to check when no sample arrives, for this kind of port."""
+        if self.bytes_read == 0:
+            if self.url.startswith(("replay://", "imusim://")):
+                return f"{self.url} sent nothing; check the URL"
+            return f"nothing received from {self.url}: check the wiring, power and baud rate"
+        if self.stats.frames == 0:
+            advice = self.parser.advice()
+            if advice:
+                return "; ".join(advice)
+            if self.url.startswith(("replay://", "imusim://")):
+                return f"no {self.protocol} frame in what {self.url} sends: check --protocol"
+            return (
+                f"bytes arrive but no {self.protocol} frame at {self.baudrate} baud: check "
+                "--protocol (auto detects it) and the baud rate"
+            )
+        return f"{self.protocol} frames arrive but carry no orientation: check the device's output"
+
     def seconds(self, sample: Sample) -> float | None:
         """``sample``'s time in seconds since the stream (or log) started; None if unknown."""
         if not self.timed:
@@ -263,7 +313,10 @@ class SampleReader:
             if self.driver is not None:
                 self._poll_driver()
             try:
-                chunk = self._read_chunk(max(0.0, deadline - time.monotonic()))
+                if self._pending:
+                    chunk = self._pending.popleft()
+                else:
+                    chunk = self._read_chunk(max(0.0, deadline - time.monotonic()))
             except OSError as exc:
                 self._gone(exc)
             if chunk is not None:
@@ -273,7 +326,7 @@ class SampleReader:
                 out += self.parser.feed(data, t_ns)
             if out:
                 return out
-            if getattr(self.port, "exhausted", False):
+            if getattr(self.port, "exhausted", False) and not self._pending:
                 self.finished = True
                 return out
             if time.monotonic() >= deadline:
@@ -302,7 +355,24 @@ class SampleReader:
                 self._last_t = t_ns
         else:  # live: host monotonic ns, counted from the stream's start
             t_ns = (time.monotonic_ns() if t_ns is None else t_ns) - self.t0_ns
-        self.recorder.write(direction, data, t_ns)
+        try:
+            self.recorder.write(direction, data, t_ns)
+        except OSError as exc:
+            if exc.errno not in FULL_ERRNOS:
+                raise
+            self._recording_full(exc)
+        self._recorded_records += 1
+        if t_ns is not None:
+            self._recorded_t_ns = t_ns
+
+    def _recording_full(self, exc: OSError):
+        """Close the recording that cannot grow (quietly: its close would fail the same way)
+        and raise `RecordingFull`; the reader itself keeps working."""
+        recorder, self.recorder = self.recorder, None
+        with contextlib.suppress(OSError):
+            recorder.close()
+        seconds = (self._recorded_t_ns or 0) / 1e9
+        raise RecordingFull(recorder.path, self._recorded_records, seconds, exc) from None
 
     def _gone(self, exc: Exception):
         if self.recorder is not None:

@@ -8,40 +8,60 @@ means adding a module, nothing else.
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import pkgutil
 import sys
 
-from orientbridge import __version__
-from orientbridge.cli.common import CliError
+from orientbridge.cli import _contract  # light: the signal handlers go in before heavy imports
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def _modules() -> list[str]:
+    import pkgutil
+
+    return sorted(
+        info.name
+        for info in pkgutil.iter_modules(__path__)
+        if not info.name.startswith("_") and info.name != "common"
+    )
+
+
+def build_parser(command: str | None = None):
+    """The whole command line's parser; with ``command`` only that subcommand's (its module
+    alone is imported: a command starts sooner, and a Ctrl-C finds less to interrupt)."""
+    import importlib
+
+    from orientbridge import __version__
+
+    parser = _contract.ArgumentParser(
         prog="orientbridge",
         description="Bridge IMUs and Dynamixel servo gimbals.",
     )
     parser.add_argument("--version", action="version", version=f"orientbridge {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_") or info.name == "common":
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        module.register(subparsers)
+    for name in _modules():
+        if command is None or name == command:
+            importlib.import_module(f"{__name__}.{name}").register(subparsers)
+    _contract.apply_help(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help(sys.stderr)
-        return 2
-    try:
-        return int(args.func(args) or 0)
-    except CliError as exc:
-        print(f"orientbridge {args.command}: error: {exc}", file=sys.stderr)
-        return exc.status
-    except KeyboardInterrupt:
-        return 130
+    """Run the command line ``argv`` (default: sys.argv[1:]) under the contract of
+    docs/cli.md; returns the exit status."""
+    command: list[str | None] = [None]
+
+    def body() -> int:
+        words = sys.argv[1:] if argv is None else argv
+        named = next((w for w in words if not w.startswith("-")), None)
+        # imports the subcommand's module (all of them for `orientbridge -h` or a typo):
+        # a Ctrl-C during the imports is already handled
+        parser = build_parser(named if named in _modules() else None)
+        args = parser.parse_args(argv)
+        command[0] = args.command
+        if not getattr(args, "func", None):
+            parser.print_help(sys.stderr)
+            return _contract.USAGE
+        return args.func(args)
+
+    status = _contract.run_guarded(lambda: command[0], body)
+    if argv is None:  # the program itself (not a caller in Python): it is done, whatever comes
+        _contract.ignore_exit_signals()  # a Ctrl-C now would only interrupt the exit
+    return status

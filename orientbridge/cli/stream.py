@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
-from orientbridge.cli import _net
+from orientbridge.cli import _contract, _net
 from orientbridge.cli._io import (
-    AUTO,
     add_output_arguments,
     add_port_arguments,
-    cannot_record,
     check_baud,
     check_euler,
     check_positive,
@@ -18,26 +15,18 @@ from orientbridge.cli._io import (
     check_record_path,
     close_output,
     counters_line,
+    disk_full_line,
     no_frame_hints,
     number_argument,
+    open_imu,
     open_output,
-    port_hint,
-    quiet_stdout,
-    resolve_port_protocol,
     say,
 )
-from orientbridge.cli._options import (
-    add_option_argument,
-    help_requested,
-    print_options_help,
-    recorded_options,
-    split_options,
-)
+from orientbridge.cli._options import add_option_argument, help_requested, print_options_help
 from orientbridge.cli.common import CliError
-from orientbridge.cli.setup import add_setup_argument, check_setup, say_setup, setup_request
-from orientbridge.protocols import get_protocol
+from orientbridge.cli.setup import add_setup_argument, say_setup, setup_request
 from orientbridge.protocols.drivers import DeviceNotResponding
-from orientbridge.streaming import PortGone, SampleReader
+from orientbridge.streaming import PortGone, RecordingFull, SampleReader
 
 #: Bytes after which "no frame decoded" suggests a wrong protocol or baud rate.
 _NO_FRAMES_HINT_BYTES = 512
@@ -56,10 +45,11 @@ def register(subparsers) -> None:
     add_option_argument(p)
     add_setup_argument(p)
     p.add_argument("--record", metavar="FILE", help="also record every byte (.oblog; .bin = raw)")
+    p.add_argument("--force", action="store_true", help="let --record overwrite an existing FILE")
     p.add_argument(
         "--reconnect",
         action="store_true",
-        help="when the port vanishes, wait for it to come back (with back-off) instead of exiting",
+        help="when the port is absent or vanishes, wait for it (with back-off) instead of exiting",
     )
     p.add_argument(
         "--duration",
@@ -77,64 +67,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def protocol_options(args, protocol: str | None) -> tuple[dict, dict]:
-    """``--option`` entries of ``args`` as (parser options, driver options) of ``protocol``."""
-    if args.option and protocol is None:
-        raise CliError("--option needs a protocol: type --protocol NAME (or auto) as well")
-    if not args.option:
-        return {}, {}
-    return split_options(protocol, get_protocol(protocol), args.option)
-
-
-def open_reader(
-    port: str,
-    protocol: str,
-    baud: int | None,
-    record: str | None,
-    options: tuple[dict, dict] = ({}, {}),
-    option_texts: list[str] = (),
-    setup=None,
-    split: dict | None = None,
-) -> SampleReader:
-    """A reader of ``port``; a recording's header keeps the ``--option`` entries (replay uses
-    the parser's ones unless told otherwise); ``setup`` (``--setup``) runs before streaming."""
-    from orientbridge.protocols.setups import SetupError
-
-    parser_options, driver_options = options
-    # a raw .bin keeps received bytes only; some devices' replies mean nothing without requests
-    if (
-        record
-        and Path(record).suffix.lower() == ".bin"
-        and hasattr(get_protocol(protocol), "feed_tx")
-    ):
-        raise CliError(
-            f"cannot record {protocol} to {record!r}: a raw file keeps only the received "
-            f"bytes, and {protocol} replies cannot be decoded without the requests; "
-            f"name it {Path(record).stem}.oblog (both directions)"
-        )
-    extra = recorded_options(protocol, list(option_texts)) if option_texts else {}
-    try:
-        return SampleReader(
-            port,
-            protocol,
-            baud,
-            record=record,
-            driver_options=driver_options,
-            header_extra=extra,
-            setup=setup,
-            **({"record_split": split} if split else {}),
-            **parser_options,
-        )
-    except SetupError as exc:
-        from orientbridge.cli.setup import setup_status
-
-        raise CliError(f"--setup: {exc}", status=setup_status(exc)) from None
-    except (OSError, ValueError) as exc:
-        if record is not None and getattr(exc, "filename", None) == record:
-            raise cannot_record(record, exc) from None
-        raise CliError(f"cannot open {port}: {exc}; {port_hint(port)}", status=1) from None
-
-
 def run(args) -> int:
     protocol = check_protocol(args.protocol)
     if help_requested(args.option):
@@ -143,18 +75,15 @@ def run(args) -> int:
     check_euler(args.euler)
     check_positive(args.duration, "--duration", "10")
     check_positive(args.count, "--count", "100")
-    record = check_record_path(args.record)
+    record = check_record_path(args.record, args.force)
     _net.check_publish(args)
+    if args.option and protocol is None:
+        raise CliError("--option needs a protocol: type --protocol NAME (or auto) as well")
     setup = setup_request(args.setup)
-    if protocol != AUTO:
-        protocol_options(args, protocol)  # refuse bad options before sniffing or opening
-        check_setup(protocol, setup)
-    protocol, baud = resolve_port_protocol(args.port, protocol, args.baud)
-    options = protocol_options(args, protocol)
-    check_setup(protocol, setup)
-    reader = open_reader(args.port, protocol, baud, record, options, args.option, setup)
+    reader = _open_waiting(args, protocol, record, setup)
     say_setup(reader)
-    status = 0
+    protocol = reader.protocol
+    status = _contract.OK
     out = None
     replayed = getattr(reader.port, "log", None)  # replay:// reads a log, which may be damaged
     try:
@@ -162,19 +91,67 @@ def run(args) -> int:
         out = open_output(args, title, lambda: reader.stats)
         out = _net.publish_to(args, protocol, out)
         status = pump(reader, out, args)
-    except KeyboardInterrupt:
+    except _contract.INTERRUPTS as exc:
         say("interrupted")
-    except BrokenPipeError:
-        quiet_stdout()
+        status = _contract.interrupted_status(exc)
     finally:
-        close_output(out)
-        reader.close()
-        for damage in getattr(replayed, "damage", [])[:5]:
-            say(f"{replayed.path}: damaged: {damage}")
-        say(counters_line(protocol, reader.stats))
-        if record:
-            say(f"recording: {record}")
+        with _contract.signals_held() as caught:  # a second Ctrl-C must not cut the summary
+            close_output(out)
+            reader.close()
+            for damage in getattr(replayed, "damage", [])[:5]:
+                say(f"{replayed.path}: damaged: {damage}")
+            say(counters_line(protocol, reader.stats))
+            if record and reader.recorder is not None:
+                say(f"recording: {record}")
+    if caught and status == _contract.OK:
+        status = _contract.status_of(caught[0])
+    if status == _contract.OK and reader.stats.samples == 0:
+        for line in _no_sample_lines(reader):
+            say(line)
+        status = _contract.FAILURE
     return status
+
+
+def _no_sample_lines(reader: SampleReader) -> list[str]:
+    """Why a stream that ended decoded nothing, and what to check."""
+    if reader.bytes_read == 0:
+        return [
+            f"no sample decoded: nothing received from {reader.url}; check the wiring, power"
+            " and --baud"
+        ]
+    hints = no_frame_hints(
+        reader.protocol, reader.stats, reader.parser, "received", "wrong --protocol or --baud?"
+    )
+    return ["no sample decoded", *hints] if reader.stats.frames == 0 else ["no sample decoded"]
+
+
+def _open_waiting(args, protocol: str | None, record: str | None, setup) -> SampleReader:
+    """`open_imu`; with --reconnect a port absent at start is waited for, like one that
+    vanished (Ctrl-C stops waiting)."""
+    from orientbridge.streaming import backoff_delays
+
+    delays = backoff_delays()
+    told = False
+    while True:
+        try:
+            return open_imu(
+                args.port,
+                protocol,
+                args.baud,
+                record=record,
+                option_texts=args.option,
+                setup=setup,
+            )
+        except CliError as exc:
+            if not args.reconnect or exc.status != _contract.IMU_SOURCE or "in use" in str(exc):
+                raise
+            delay = next(delays)
+            if not told:
+                say(f"{exc}; waiting for it (--reconnect; Ctrl-C to stop)")
+                told = True
+            else:
+                say(f"  still away; next try in {delay:g} s")
+            time.sleep(delay)
 
 
 def pump(reader: SampleReader, out, args) -> int:
@@ -185,20 +162,23 @@ def pump(reader: SampleReader, out, args) -> int:
     while True:
         try:
             samples = reader.read(0.2)
+        except RecordingFull as full:
+            say(disk_full_line(full.path, full))
+            return _contract.FAILURE
         except DeviceNotResponding as exc:
             say(f"the device stopped answering: {exc}")
             if reader.url.startswith("replay://"):
                 say(_replay_driver_hint(reader))
             if reader.recorder is not None:
                 say(f"the recording {reader.recorder.path} is intact up to that moment")
-            return 1
+            return _contract.IMU_SOURCE
         except PortGone as exc:
             if not getattr(args, "reconnect", False):
                 say(f"the port vanished: {exc}")
                 if reader.recorder is not None:
                     say(f"the recording {reader.recorder.path} is intact up to that moment")
                 say("(use --reconnect to wait for the device to come back)")
-                return 1
+                return _contract.IMU_SOURCE
             say(f"the port vanished: {exc}; reconnecting (Ctrl-C to stop)")
             reader.reconnect(on_retry=lambda e, d: say(f"  still away ({e}); next try in {d:g} s"))
             say(f"reconnected to {reader.url}")
@@ -207,7 +187,7 @@ def pump(reader: SampleReader, out, args) -> int:
             out.write(sample, reader.seconds(sample))
             n += 1
             if args.count is not None and n >= args.count:
-                return 0
+                return _contract.OK
         if (
             not hinted
             and reader.stats.samples == 0
@@ -224,9 +204,9 @@ def pump(reader: SampleReader, out, args) -> int:
             ):
                 say(line)
         if deadline is not None and time.monotonic() >= deadline:
-            return 0
+            return _contract.OK
         if reader.finished:
-            return 0
+            return _contract.OK
 
 
 def _replay_driver_hint(reader: SampleReader) -> str:

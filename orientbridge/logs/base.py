@@ -144,6 +144,8 @@ class LogReader(ABC):
     def __init__(self, path: str | os.PathLike):
         self.path = os.fspath(path)
         self.header = LogHeader()
+        #: why the header could not be read ("header cut short", "header checksum mismatch")
+        self.header_damage: str | None = None
         self.damage: list[LogDamage] = []
         self.damage_dropped = 0  #: damaged stretches beyond MAX_DAMAGE (counted, not listed)
         self.offset = 0

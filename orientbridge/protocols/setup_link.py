@@ -163,7 +163,8 @@ class Link:
         tries = 1 + retries
         raise NoAnswer(
             f"no answer to {what} after {tries} tr{'ies' if tries > 1 else 'y'} "
-            f"({timeout:g} s each); is the device on this port, powered, and at this baud rate?"
+            f"({timeout:g} s each); is the device on this port, powered, and at this baud rate?",
+            unheard=True,
         )
 
     def send(self, data: bytes) -> None:

@@ -39,7 +39,12 @@ class BadRequest(SetupError, ValueError):
 
 
 class NoAnswer(SetupError):
-    """The device did not answer after the bounded number of tries (the port is left as found)."""
+    """The device did not answer after the bounded number of tries (the port is left as found).
+    ``unheard``: nothing it sent answered a command (another baud rate may be the cause)."""
+
+    def __init__(self, message: str, *, unheard: bool = False) -> None:
+        super().__init__(message)
+        self.unheard = unheard
 
 
 class DeviceRefused(SetupError):

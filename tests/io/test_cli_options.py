@@ -9,7 +9,7 @@ import pytest
 
 from orientbridge.cli import _options, main
 from orientbridge.logs import open_log
-from orientbridge.protocols import get_protocol
+from orientbridge.protocols import resolve
 from orientbridge.streaming import SampleReader
 
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware_protocols"
@@ -23,7 +23,7 @@ def _golden(path: Path) -> list[dict]:
 
 
 def test_a_parser_option_decodes_an_spi_capture_the_default_cannot(capsys):
-    assert main(["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp"]) == 0
+    assert main(["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp"]) == 1  # no sample
     assert capsys.readouterr().out == ""
     argv = ["replay", str(SPI_CAPTURE), "--protocol", "bno08x-shtp", "--option", "transport=spi"]
     assert main(argv) == 0
@@ -36,17 +36,16 @@ def test_a_parser_option_decodes_an_spi_capture_the_default_cannot(capsys):
 
 
 def test_options_are_converted_to_the_annotated_types():
-    cls = get_protocol("bno08x-shtp")
+    cls = resolve("bno08x-shtp")  # a name resolved once, or the name itself, as here below
     parser, driver = _options.split_options(
-        "bno08x-shtp",
         cls,
         ["transport=spi", "imu=no", "max-norm-error=0.1", "report=0x08", "interval_us=none"],
     )
     assert parser == {"transport": "spi", "imu": False, "max_norm_error": 0.1}
     assert driver == {"imu": False, "report": 8, "interval_us": None}
-    _, driver = _options.split_options("bno08x-shtp", cls, ["report=game_rotation_vector"])
+    _, driver = _options.split_options("bno08x-shtp", ["report=game_rotation_vector"])
     assert driver == {"report": "game_rotation_vector"}
-    _, driver = _options.split_options("bno055", get_protocol("bno055"), ["fields=euler, accel"])
+    _, driver = _options.split_options("bno055", ["fields=euler, accel"])
     assert driver == {"fields": ("euler", "accel")}
 
 
@@ -58,8 +57,9 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
         seen.update(driver=driver_options, parser=options)
         real_init(self, port, protocol, baudrate, record, driver_options=driver_options, **options)
 
-    # header_extra (what a recording keeps) and setup (--setup) are plumbing, not parser options
-    def spy_without_header(self, *args, header_extra=None, setup=None, **kwargs):
+    # header_extra, sniffed and setup are plumbing (what a recording keeps, what detection
+    # read, --setup), not parser options
+    def spy_without_header(self, *args, header_extra=None, sniffed=None, setup=None, **kwargs):
         spy(self, *args, **kwargs)
 
     monkeypatch.setattr(SampleReader, "__init__", spy_without_header)
@@ -75,30 +75,37 @@ def test_driver_options_reach_the_driver(monkeypatch, capsys):
 
 def test_a_key_of_parser_and_driver_sets_both_and_help_says_so(capsys):
     # BNO08x imu: the driver enables the accel/gyro/mag reports, the parser attaches them
-    cls = get_protocol("bno08x-shtp")
-    parser, driver = _options.split_options("bno08x-shtp", cls, ["imu=true"])
+    cls = resolve("bno08x-shtp")
+    parser, driver = _options.split_options(cls, ["imu=true"])
     assert parser == {"imu": True} and driver == {"imu": True}
-    parser, driver = _options.split_options("bno08x-shtp", cls, ["imu=true"], drivers=False)
+    parser, driver = _options.split_options(cls, ["imu=true"], drivers=False)
     assert parser == {"imu": True} and driver == {}  # replay: no device to configure
     url = "imusim://bno08x-shtp?speed=max&duration=0.1"
     assert main(["stream", "--port", url, "--protocol", "bno08x-shtp", "--option", "help"]) == 0
     out = capsys.readouterr().out
-    assert "--option imu (bool=True, parser; =False, driver; one value sets both)" in out
-    assert out.count("--option imu ") == 1
+    assert "--option imu=VALUE: attach the latest accelerometer" in out
+    assert (
+        "(takes true or false, default true; parser; the driver's default false; one value " in out
+    )
+    assert out.count("--option imu=") == 1
 
 
 def test_option_help_lists_parser_and_driver_options(capsys):
     assert main(["stream", "--port", SIM, "--protocol", "bno055", "--option", "help"]) == 0
     out = capsys.readouterr().out
-    assert "--option max_norm_error (float=0.05, parser)" in out
-    assert "--option fields (tuple[str, ...] | str=(), driver)" in out
+    # what the values mean, in words, not Python types
+    assert "--option max_norm_error=VALUE: refuse a quaternion" in out
+    assert "(takes a number, default 0.05; parser)" in out
+    assert "--option fields=VALUE: also read any of accel, mag, gyro, euler, temp, calib" in out
+    assert "(takes comma-separated names or a word, default none; driver)" in out
+    assert "tuple[" not in out and "str=" not in out
     assert "clock" not in out  # plumbing, not a setting
 
 
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--option", "transprt=spi"], "options of bno08x-shtp: transport (str='uart', parser)"),
+        (["--option", "transprt=spi"], "options of bno08x-shtp: transport; max_norm_error"),
         (["--option", "transport"], "type KEY=VALUE"),
         (["--option", "transport=can"], "transport must be uart, spi or i2c"),
         (["--option", "imu=maybe"], "imu takes true or false, not 'maybe'"),
@@ -161,9 +168,7 @@ def test_bad_driver_options_are_refused_before_any_port_opens(protocol, option, 
     ],
 )
 def test_a_number_that_is_no_number_says_what_to_type(argv, message, capsys):
-    with pytest.raises(SystemExit) as stop:  # argparse's own refusal: usage, then the message
-        main(argv)
-    assert stop.value.code == 2
+    assert main(argv) == 2  # argparse's own refusal: usage, then the message
     assert f"type e.g. {message}" in capsys.readouterr().err
 
 
@@ -175,7 +180,7 @@ def test_bad_euler_is_refused_before_the_port_opens(capsys):
 
 
 def test_replay_of_a_file_without_frames_hints_at_the_protocol(capsys):
-    assert main(["replay", __file__, "--protocol", "xsens", "--format", "jsonl"]) == 0
+    assert main(["replay", __file__, "--protocol", "xsens", "--format", "jsonl"]) == 1
     captured = capsys.readouterr()
     assert captured.out == ""
     assert "no xsens frame decoded: wrong --protocol? (--protocol auto" in captured.err
@@ -188,22 +193,23 @@ def test_auto_on_an_spi_capture_says_which_option_decodes_it(capsys):
 
 def test_a_vanished_port_is_named_once(capsys):
     url = "imusim://witmotion?speed=max&duration=0.1&eof=gone"
-    assert main(["stream", "--port", url, "--protocol", "witmotion", "--format", "jsonl"]) == 1
+    assert main(["stream", "--port", url, "--protocol", "witmotion", "--format", "jsonl"]) == 4
     vanished = [line for line in capsys.readouterr().err.splitlines() if "vanished" in line]
     assert len(vanished) == 1 and vanished[0].count(url) == 1
 
 
 def test_counters_survive_a_closed_stdout_in_the_batch_path(monkeypatch, capsys):
-    from orientbridge.output import JsonlOutput
+    import io
+    import os
 
-    def closed(self, record):
-        raise BrokenPipeError
-
-    monkeypatch.setattr(JsonlOutput, "write_record", closed)
-    monkeypatch.setattr("orientbridge.cli.replay.quiet_stdout", lambda: None)
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader went away before the first line, as `| head -0`
+    monkeypatch.setattr("sys.stdout", io.TextIOWrapper(io.FileIO(write_end, "w")))
     capture = FIRMWARE / "witmotion" / "captures" / "synthetic_quaternion_stream.bin"
-    assert main(["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl"]) == 0
-    assert "witmotion: 8 samples from" in capsys.readouterr().err
+    # quietly, 141 as `yes | head` (docs/cli.md); the counters are said all the same
+    assert main(["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl"]) == 141
+    err = capsys.readouterr().err
+    assert "witmotion: 8 samples from" in err and "error:" not in err
 
 
 def test_a_simulated_bno055_answers_its_driver_and_its_log_replays(tmp_path, capsys):
@@ -242,7 +248,7 @@ def test_a_driver_whose_requests_the_log_cannot_answer_is_reported(tmp_path, cap
     assert main(argv) == 0
     capsys.readouterr()
     argv = ["stream", "--port", f"replay://{rec}?tx_timeout=0.05", "--protocol", "bno055"]
-    assert main([*argv, "-O", "timeout_s=0.01", "--format", "jsonl"]) == 1
+    assert main([*argv, "-O", "timeout_s=0.01", "--format", "jsonl"]) == 4
     err = capsys.readouterr().err
     assert "the device stopped answering" in err
     assert "it was recorded with --option fields=euler" in err  # the header kept it
@@ -293,15 +299,28 @@ def test_auto_on_a_silent_port_names_polled_devices(capsys):
 
 def test_a_raw_capture_plays_at_the_given_baud_rate(monkeypatch, capsys):
     pauses = []
-    monkeypatch.setattr("orientbridge.cli.replay.time.sleep", pauses.append)
+
+    class VirtualTime:  # the pacing on a clock of its own: a loaded machine does not shift it
+        now = 0.0
+
+        @classmethod
+        def monotonic(cls):
+            return cls.now
+
+        @classmethod
+        def sleep(cls, seconds):
+            pauses.append(seconds)
+            cls.now += seconds
+
+    monkeypatch.setattr("orientbridge.cli.replay.time", VirtualTime)
     capture = FIRMWARE / "witmotion" / "captures" / "synthetic_quaternion_stream.bin"
     argv = ["replay", str(capture), "--protocol", "witmotion", "--format", "jsonl", "--speed", "2"]
     assert main([*argv, "--baud", "2400"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == 8
     # in pieces of 16 bytes: the last one is due after all but 16 bytes went by at 240 bytes/s / 2
     wire_s = (capture.stat().st_size - capture.stat().st_size % 16) * 10 / 2400 / 2
-    assert len(pauses) >= capture.stat().st_size // 16
-    assert max(pauses) == pytest.approx(wire_s, abs=0.05)
+    assert len(pauses) >= capture.stat().st_size // 16 - 1
+    assert sum(pauses) == pytest.approx(wire_s, abs=0.05)
 
 
 def _qs(capsys):

@@ -7,7 +7,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 from orientbridge.protocols.bno055.parser import (
     CHIP_ID,
@@ -62,6 +62,14 @@ class Bno055Driver:
     failures in a row raise `DeviceNotResponding`. Counters: ``status_counts`` (by name),
     ``timeouts``, ``retries``, ``polls``; ``ready`` once set up.
     """
+
+    option_help: ClassVar[dict[str, str]] = {
+        "rate_hz": "reads per second",
+        "fields": "also read any of accel, mag, gyro, euler, temp, calib",
+        "mode": "operating mode to switch to, e.g. NDOF, IMU",
+        "timeout_s": "seconds to wait for a reply before retrying",
+        "max_retries": "failures in a row before the device counts as not answering",
+    }
 
     def __init__(
         self,

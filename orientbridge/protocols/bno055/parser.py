@@ -150,7 +150,16 @@ class Bno055Parser(Parser):
     the chip's heading, roll, pitch in its own sign conventions.
     """
 
+    option_help: ClassVar[dict[str, str]] = {
+        "max_norm_error": (
+            "refuse a quaternion whose norm is further than this from 1 (the protocol has no "
+            "checksum)"
+        ),
+    }
+
     name: ClassVar[str] = "bno055"
+
+    devices: ClassVar[str] = "Bosch BNO055 in UART mode (polled)"
     frame: ClassVar[str] = "ENU"
     body: ClassVar[str] = "FLU"
     default_baud: ClassVar[int] = 115200

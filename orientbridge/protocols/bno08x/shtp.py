@@ -130,7 +130,16 @@ class Bno08xShtpParser(Parser):
     accelerometer/gyroscope/magnetometer report to each sample.
     """
 
+    option_help: ClassVar[dict[str, str]] = {
+        "transport": "uart (0x7E frames), spi or i2c (bare packets)",
+        "max_norm_error": (
+            "refuse a quaternion whose norm is further than this from 1 (UART has no checksum)"
+        ),
+        "imu": "attach the latest accelerometer, gyroscope, magnetometer report to each sample",
+    }
+
     name: ClassVar[str] = "bno08x-shtp"
+    devices: ClassVar[str] = "BNO080/085/086 over UART SHTP"
     frame: ClassVar[str] = "ENU"
     body: ClassVar[str] = "FLU"
     default_baud: ClassVar[int] = 3_000_000

@@ -37,6 +37,7 @@ class Mpu6050DmpParser(ScanningParser):
     """Streaming parser of MPU6050 DMP teapot frames."""
 
     name = "mpu6050-dmp"
+    devices = "MPU6050 DMP teapot sketch"
     frame = "ENU"
     body = "FLU"
     default_baud = 115200
