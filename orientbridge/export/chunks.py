@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from orientbridge.logs import RX, TX, LogReader, Record, open_log
+from orientbridge.logs.base import RecordBlock
 from orientbridge.protocols import ParserStats, ResolvedProtocol, Sample, resolve
 from orientbridge.protocols.batch import ChunkDecoder, SampleBatch
 
@@ -31,6 +32,9 @@ __all__ = ["CHUNK_BYTES", "Chunk", "ErrorEvent", "LogChunks", "samples_to_batch"
 
 #: Received bytes decoded at a time (a few MB of arrays per chunk, whatever the log's length).
 CHUNK_BYTES = 1 << 20
+#: The same for a protocol decoded by its streaming parser: its samples are Python objects
+#: (about 1 KB each), so a chunk holds fewer bytes (a 1 MB chunk of small frames: 60 MB).
+STREAM_CHUNK_BYTES = 1 << 17
 
 #: Bytes a raw capture's window starts early (a frame cut by the start is then skipped).
 _FRAME_SLACK = 1024
@@ -52,19 +56,28 @@ class ErrorEvent:
 class Chunk:
     """Samples of one stretch of a log: ``batch`` (arrays) or, from a protocol without a batch
     decoder, ``samples``; ``t_ns`` per sample (ns since the log started; the wire-time
-    estimate for a raw capture); ``records`` (when kept): the raw records of the stretch;
-    ``errors``: where counters grew (at the time of the record holding the bad frame's last
-    byte, or the last skipped byte)."""
+    estimate for a raw capture); ``blocks`` (when records are kept): the raw records of the
+    stretch as (log time ns per record, `RecordBlock`) pairs (``records``: the same one by
+    one); ``errors``: where counters grew (at the time of the record holding the bad frame's
+    last byte, or the last skipped byte)."""
 
     t_ns: np.ndarray
     timed: bool
     batch: SampleBatch | None = None
     samples: list[Sample] | None = None
-    records: list[tuple[int, Record]] = field(default_factory=list)
+    blocks: list[tuple[np.ndarray, RecordBlock]] = field(default_factory=list)
     errors: list[ErrorEvent] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.t_ns)
+
+    @property
+    def records(self) -> list[tuple[int, Record]]:
+        """The raw records kept, one by one: (log time ns, `Record`)."""
+        return [
+            pair for at, block in self.blocks
+            for pair in zip(at.tolist(), block.records(), strict=True)
+        ]  # fmt: skip
 
     def seconds(self) -> np.ndarray | None:
         """The JSONL/CSV ``t`` of each sample: s since the log started (None if untimed)."""
@@ -86,13 +99,19 @@ class Chunk:
             return self.batch
         return samples_to_batch(protocol, self.samples or [])
 
+    def rows(self, a: int, b: int) -> Chunk:
+        """The chunk with only samples ``a`` to ``b - 1`` (the records and errors all kept)."""
+        keep = np.zeros(len(self), dtype=bool)
+        keep[a:b] = True
+        return self.take(keep)
+
     def take(self, keep: np.ndarray) -> Chunk:
         """The chunk with only the samples where ``keep`` (a boolean mask) is true."""
         batch = self.batch.take(keep) if self.batch is not None else None
         samples = None
         if self.samples is not None:
             samples = [s for s, k in zip(self.samples, keep.tolist(), strict=True) if k]
-        return Chunk(self.t_ns[keep], self.timed, batch, samples, self.records, self.errors)
+        return Chunk(self.t_ns[keep], self.timed, batch, samples, self.blocks, self.errors)
 
 
 class LogChunks:
@@ -150,7 +169,8 @@ class LogChunks:
             ChunkDecoder(decode_batch, self.timed, self.first_position) if self.batched else None
         )
         self.keep_records = keep_records
-        self.chunk_bytes = max(1, chunk_bytes or CHUNK_BYTES)
+        default = CHUNK_BYTES if self.batched else STREAM_CHUNK_BYTES
+        self.chunk_bytes = max(1, chunk_bytes or default)
         self.start_ns, self.stop_ns = start_ns, stop_ns
         self.progress = progress
         self.last_ns = 0  #: latest record (or sample) time seen, ns since the start
@@ -209,7 +229,7 @@ class LogChunks:
         self._joined: list[bytes] = []  # received payloads of the chunk being gathered ...
         self._lengths: list[np.ndarray] = []  # ... their lengths ...
         self._times: list[np.ndarray] = []  # ... and times
-        self._records: list[tuple[int, Record]] = []
+        self._records: list[tuple[np.ndarray, RecordBlock]] = []
         self._stream: list = []  # streaming decode: (samples, times, error) per record
         self._size = 0
         self._position = self.first_position  # received bytes so far (untimed: wire clock)
@@ -264,10 +284,11 @@ class LogChunks:
             self.last_ns = max(self.last_ns, self.read_ns)
         if self.keep_records:
             inside = self._window(at)
-            records = list(block.records())
-            self._records += [
-                (t, r) for t, r, k in zip(at.tolist(), records, inside.tolist(), strict=True) if k
-            ]
+            if inside.all():
+                self._records.append((at, block))
+            elif inside.any():  # the edge of a window: its records one by one
+                kept = [r for r, k in zip(block.records(), inside.tolist(), strict=True) if k]
+                self._records.append((at[inside], RecordBlock.of(kept)))
         if self.batched:
             if rx.all():
                 data = block.data
@@ -342,7 +363,7 @@ class LogChunks:
             ]
             if not self.timed:
                 t_ns = self.wire_ns(t_ns)
-            chunk = Chunk(t_ns, self.timed, batch=batch, records=records, errors=errors)
+            chunk = Chunk(t_ns, self.timed, batch=batch, blocks=records, errors=errors)
         else:
             stream, self._stream = self._stream, []
             samples = [s for new, _, _ in stream for s in new]
@@ -357,7 +378,7 @@ class LogChunks:
                 t_ns = self.wire_ns(t_ns)
                 for sample, t in zip(samples, t_ns.tolist(), strict=True):
                     sample.t_ns = t
-            chunk = Chunk(t_ns, self.timed, samples=samples, records=records, errors=errors)
+            chunk = Chunk(t_ns, self.timed, samples=samples, blocks=records, errors=errors)
         self._size = 0
         if len(chunk.t_ns):
             self.last_ns = max(self.last_ns, int(chunk.t_ns[-1]))

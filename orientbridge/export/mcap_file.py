@@ -24,19 +24,19 @@ its arrays at once, so memory stays bounded and no per-message call is made.
 
 from __future__ import annotations
 
-import base64
+import binascii
+import functools
 import json
-import struct
-import zlib
-from typing import BinaryIO
+from dataclasses import dataclass
 
 import numpy as np
 
 from orientbridge import __version__
 from orientbridge.export.chunks import Chunk, LogChunks
+from orientbridge.export.mcap_records import McapFile
 from orientbridge.export.writer import ChunkWriter, WriteOptions
-from orientbridge.extras import require
-from orientbridge.logs import NOTE
+from orientbridge.logs import DIRECTIONS, NOTE
+from orientbridge.logs.base import KIND_CODES
 from orientbridge.output.columns import jsonl_text, records_text, rows, weave
 from orientbridge.output.records import sample_record
 
@@ -193,177 +193,43 @@ def enu_flu_quats(q: np.ndarray, frame, body) -> np.ndarray:
     return out
 
 
-# --------------------------------------------------------------------------- MCAP records
-
-MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA = 7, 8, 11, 12
-OP_METADATA_INDEX, OP_SUMMARY_OFFSET, OP_DATA_END = 13, 14, 15
-_MESSAGE_HEAD = np.dtype(
-    [("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("seq", "<u4"), ("log", "<u8"),
-     ("pub", "<u8")]
-)  # fmt: skip
-_HEAD_BYTES = np.dtype((np.void, _MESSAGE_HEAD.itemsize))
-
-
-def _string(text: str) -> bytes:
-    raw = text.encode("utf-8")
-    return struct.pack("<I", len(raw)) + raw
-
-
-def _map(entries: dict[str, str]) -> bytes:
-    body = b"".join(_string(k) + _string(v) for k, v in entries.items())
-    return struct.pack("<I", len(body)) + body
-
-
-def _record(op: int, body: bytes) -> bytes:
-    return struct.pack("<BQ", op, len(body)) + body
-
-
-def messages_blob(channels, sequences, times, datas: list[bytes]) -> tuple[bytes, np.ndarray]:
-    """The Message records of one chunk in order, and where each starts in the blob."""
-    n = len(datas)
-    lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
-    head = np.empty(n, dtype=_MESSAGE_HEAD)
-    head["op"] = OP_MESSAGE
-    head["len"] = lengths + 22
-    head["channel"], head["seq"] = channels, sequences
-    head["log"] = head["pub"] = times
-    size = lengths + _MESSAGE_HEAD.itemsize
-    starts = np.zeros(n, dtype=np.int64)
-    np.cumsum(size[:-1], out=starts[1:])
-    parts: list[bytes] = [b""] * (2 * n)
-    parts[0::2] = head.view(_HEAD_BYTES).tolist()  # one bytes object per head, made in C
-    parts[1::2] = datas
-    return b"".join(parts), starts
-
-
-class McapFile:
-    """An MCAP file written record by record (see the module docstring)."""
-
-    def __init__(self, stream: BinaryIO, library: str):
-        zstd = require("zstandard", "mcap", "MCAP export")
-        self._zstd = zstd.ZstdCompressor(level=1)  # 2-3x the speed of the default level
-        self.stream = stream
-        self.pos = 0
-        self.crc = 0  # of the data section
-        self.schemas: list[bytes] = []
-        self.channels: list[bytes] = []
-        self.chunk_indexes: list[bytes] = []
-        self.metadata_indexes: list[bytes] = []
-        self.counts: dict[int, int] = {}
-        self.first: int | None = None
-        self.last = 0
-        self.messages = 0
-        self.metadata = 0
-        self._emit(MAGIC)
-        self._emit(_record(OP_HEADER, _string("") + _string(library)))
-
-    def _emit(self, blob: bytes) -> None:
-        self.stream.write(blob)
-        self.crc = zlib.crc32(blob, self.crc)
-        self.pos += len(blob)
-
-    def schema(self, sid: int, name: str, data: bytes) -> None:
-        body = struct.pack("<H", sid) + _string(name) + _string("jsonschema")
-        record = _record(OP_SCHEMA, body + struct.pack("<I", len(data)) + data)
-        self.schemas.append(record)
-        self._emit(record)
-
-    def channel(self, cid: int, sid: int, topic: str) -> None:
-        body = struct.pack("<HH", cid, sid) + _string(topic) + _string("json") + _map({})
-        record = _record(OP_CHANNEL, body)
-        self.channels.append(record)
-        self.counts[cid] = 0
-        self._emit(record)
-
-    def chunk(self, channels: np.ndarray, times: np.ndarray, datas: list[bytes]) -> None:
-        """One chunk of messages (in this order); sequences count per channel."""
-        if not datas:
-            return
-        sequences = np.empty(len(datas), dtype=np.int64)
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            count = int(np.count_nonzero(mine))
-            sequences[mine] = np.arange(self.counts[cid], self.counts[cid] + count)
-            self.counts[cid] += count
-        blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas)
-        lo, hi = int(times.min()), int(times.max())
-        packed = self._zstd.compress(blob)
-        body = struct.pack("<QQQI", lo, hi, len(blob), zlib.crc32(blob)) + _string("zstd")
-        record = _record(OP_CHUNK, body + struct.pack("<Q", len(packed)) + packed)
-        chunk_start = self.pos
-        self._emit(record)
-        index_start = self.pos
-        offsets = {}
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            entries = np.empty(int(np.count_nonzero(mine)), dtype=[("t", "<u8"), ("o", "<u8")])
-            entries["t"], entries["o"] = times[mine], starts[mine]
-            raw = entries.tobytes()
-            offsets[cid] = self.pos
-            self._emit(_record(OP_MESSAGE_INDEX, struct.pack("<HI", cid, len(raw)) + raw))
-        offset_map = b"".join(struct.pack("<HQ", c, o) for c, o in offsets.items())
-        self.chunk_indexes.append(
-            _record(
-                OP_CHUNK_INDEX,
-                struct.pack("<QQQQ", lo, hi, chunk_start, len(record))
-                + struct.pack("<I", len(offset_map)) + offset_map
-                + struct.pack("<Q", self.pos - index_start) + _string("zstd")
-                + struct.pack("<QQ", len(packed), len(blob)),
-            )
-        )  # fmt: skip
-        self.first = lo if self.first is None else min(self.first, lo)
-        self.last = max(self.last, hi)
-        self.messages += len(datas)
-
-    def add_metadata(self, name: str, entries: dict[str, str]) -> None:
-        record = _record(OP_METADATA, _string(name) + _map(entries))
-        self.metadata_indexes.append(
-            _record(OP_METADATA_INDEX, struct.pack("<QQ", self.pos, len(record)) + _string(name))
-        )
-        self.metadata += 1
-        self._emit(record)
-
-    def finish(self) -> None:
-        self._emit(_record(OP_DATA_END, struct.pack("<I", self.crc)))
-        summary_start = self.pos
-        groups = []
-        stats = struct.pack(
-            "<QHIIIIQQ", self.messages, len(self.schemas), len(self.channels), 0,
-            self.metadata, len(self.chunk_indexes), self.first or 0, self.last,
-        )  # fmt: skip
-        counts = b"".join(struct.pack("<HQ", c, n) for c, n in self.counts.items())
-        statistics = [_record(OP_STATISTICS, stats + struct.pack("<I", len(counts)) + counts)]
-        summary = b""
-        for op, records in (
-            (OP_SCHEMA, self.schemas),
-            (OP_CHANNEL, self.channels),
-            (OP_STATISTICS, statistics),
-            (OP_CHUNK_INDEX, self.chunk_indexes),
-            (OP_METADATA_INDEX, self.metadata_indexes),
-        ):
-            if records:
-                block = b"".join(records)
-                groups.append(struct.pack("<BQQ", op, summary_start + len(summary), len(block)))
-                summary += block
-        offsets_start = summary_start + len(summary)
-        summary += b"".join(_record(OP_SUMMARY_OFFSET, g) for g in groups)
-        footer_head = struct.pack("<BQQQ", OP_FOOTER, 20, summary_start, offsets_start)
-        crc = zlib.crc32(footer_head, zlib.crc32(summary))
-        self.stream.write(summary + footer_head + struct.pack("<I", crc) + MAGIC)
-
-
 # --------------------------------------------------------------------------- the writer
 
 #: Messages per MCAP chunk (about 1 MB uncompressed: what readers seek by).
 MESSAGES_PER_CHUNK = 4096
+#: Samples made into messages at a time.
+SAMPLES_AT_ONCE = 8192
 TOPICS = (TOPIC_TF, TOPIC_POSE, TOPIC_IMU, TOPIC_RAW, TOPIC_LOG)
 SCHEMAS = (FRAME_TRANSFORM_SCHEMA, POSE_IN_FRAME_SCHEMA, SAMPLE_SCHEMA, RAW_SCHEMA, LOG_SCHEMA)
 
 
-#: the RawBytes message, as the JSON encoder writes its dict
-_RAW_TEMPLATE = b'{"timestamp":{"sec":%s,"nsec":%s},"direction":"%s","length":%s,"data":"%s"}'
+#: the RawBytes message's constant text around its sec, nsec, direction, length and data, as
+#: the JSON encoder writes its dict
+_RAW_TEXTS = (
+    b'{"timestamp":{"sec":', b',"nsec":', b'},"direction":"', b'","length":', b',"data":"',
+    b'"}\n',
+)  # fmt: skip
+_DIRECTION_TEXT = np.array([d.encode() for d in DIRECTIONS], dtype=object)  #: by KIND_CODES
+
+
+@dataclass
+class Events:
+    """Messages of raw records, notes and damage: log times (ns), channels, messages."""
+
+    ns: np.ndarray
+    channels: np.ndarray
+    messages: list[bytes]
+
+    @classmethod
+    def none(cls) -> Events:
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), [])
+
+    def split(self, k: int) -> tuple[Events, Events]:
+        """The first ``k`` events and the rest."""
+        return (
+            Events(self.ns[:k], self.channels[:k], self.messages[:k]),
+            Events(self.ns[k:], self.channels[k:], self.messages[k:]),
+        )
 
 
 class McapWriter(ChunkWriter):
@@ -399,12 +265,22 @@ class McapWriter(ChunkWriter):
         # that time goes before them), and the records placed before those samples
         self._held_ns = np.zeros(0, dtype=np.int64)
         self._held: list[bytes] = []  # 3 messages per held sample
-        self._held_events: list[tuple[int, int, bytes]] = []
+        self._held_events = Events.none()
 
     def write(self, chunk: Chunk) -> None:
-        ns, messages = self._sample_messages(chunk)
-        self._flush(ns, messages, self._events(chunk), final=False)
-        self.rows += len(chunk)
+        events = self._events(chunk)
+        n = len(chunk)
+        # a few thousand samples at a time: three messages each, held as bytes until they
+        # are written, would otherwise take memory after the chunk's size (small frames: 100 MB)
+        ns = self.log.absolute_ns(chunk.t_ns.astype(np.int64))
+        for a in range(0, max(n, 1), SAMPLES_AT_ONCE):
+            b = min(a + SAMPLES_AT_ONCE, n)
+            part = chunk if n <= SAMPLES_AT_ONCE else chunk.rows(a, b)
+            now, events = events, Events.none()
+            if b < n:  # an event after this part's last sample goes with a later part
+                now, events = now.split(int(np.searchsorted(now.ns, ns[b - 1], side="right")))
+            self._flush(*self._sample_messages(part), now, final=False)
+        self.rows += n
 
     def _sample_messages(self, chunk: Chunk) -> tuple[np.ndarray, list[bytes]]:
         """(log time ns, [tf, pose, imu] messages) of the chunk's samples."""
@@ -440,7 +316,7 @@ class McapWriter(ChunkWriter):
             parts += [col, text]
         return b"".join(weave(n, parts)).split(b"\n")[:-1]
 
-    def _flush(self, ns, messages, events, final: bool) -> None:
+    def _flush(self, ns, messages, events: Events, final: bool) -> None:
         """Write what is settled of the held and the new messages; hold the rest.
 
         A record goes before the first sample at or after its time (the order of the samples
@@ -448,73 +324,83 @@ class McapWriter(ChunkWriter):
         read next may share that time."""
         ns = np.concatenate((self._held_ns, ns))
         messages = self._held + messages
-        events = sorted(self._held_events + events, key=lambda e: e[0])
+        held = self._held_events
+        ev_times = np.concatenate((held.ns, events.ns))
+        by_time = np.argsort(ev_times, kind="stable")  # the held ones first at equal times
+        ev_times = ev_times[by_time]
+        ev_channels = np.concatenate((held.channels, events.channels))[by_time]
+        ev_messages = np.array(held.messages + events.messages, dtype=object)[by_time]
         n = len(ns)
-        ev_times = np.array([e[0] for e in events], dtype=np.int64)
         place = np.searchsorted(ns, ev_times, side="left")
         frontier = self.log.absolute_ns(self.log.read_ns)
         settled = n if final else int(np.searchsorted(ns, frontier, side="left"))
         if settled < n:
             go = place < settled
-            self._held_events = [e for e, g in zip(events, go.tolist(), strict=True) if not g]
-            events = [e for e, g in zip(events, go.tolist(), strict=True) if g]
-            place = place[go]
-            ev_times = ev_times[go]
+            self._held_events = Events(ev_times[~go], ev_channels[~go], ev_messages[~go].tolist())
+            place, ev_times, ev_channels = place[go], ev_times[go], ev_channels[go]
+            ev_messages = ev_messages[go]
         else:
-            self._held_events = []
+            self._held_events = Events.none()
         self._held_ns, self._held = ns[settled:], messages[3 * settled :]
         ns, messages = ns[:settled], messages[: 3 * settled]
         keys = np.concatenate((np.repeat(np.arange(settled), 3), place))
-        kinds = np.concatenate((np.ones(3 * settled, np.int8), np.zeros(len(events), np.int8)))
+        kinds = np.concatenate((np.ones(3 * settled, np.int8), np.zeros(len(place), np.int8)))
         order = np.lexsort((np.arange(len(keys)), kinds, keys))
         channels = np.concatenate(
-            (np.tile(np.array([0, 1, 2], dtype=np.int64), settled),
-             np.array([e[1] for e in events], dtype=np.int64))
-        )  # fmt: skip
+            (np.tile(np.array([0, 1, 2], dtype=np.int64), settled), ev_channels)
+        )
         times = np.concatenate((np.repeat(ns, 3), ev_times))
-        every = np.array(messages + [e[2] for e in events], dtype=object)
+        every = np.empty(len(keys), dtype=object)
+        every[: 3 * settled] = messages
+        every[3 * settled :] = ev_messages
         for k in range(0, len(order), MESSAGES_PER_CHUNK):  # MCAP chunks of about 1 MB
             part = order[k : k + MESSAGES_PER_CHUNK]
             self.file.chunk(channels[part], times[part], every[part].tolist())
 
-    def _events(self, chunk: Chunk) -> list[tuple[int, int, bytes]]:
-        """(log time ns, channel, message) of the chunk's raw records and notes, in time order
-        (records of the same time in file order)."""
+    def _events(self, chunk: Chunk) -> Events:
+        """The messages of the chunk's raw records and notes, in time order (records of the
+        same time in file order)."""
+        if not chunk.blocks:
+            return Events.none()
         log = self.log
-        records = chunk.records
-        if not records:
-            return []
-        ns = log.absolute_ns(np.array([at for at, _ in records], dtype=np.int64))
-        messages: list[bytes] = [b""] * len(records)
-        channels = [3] * len(records)
-        raw = [k for k, (_, r) in enumerate(records) if r.direction != NOTE]
-        if raw:
+        ns = log.absolute_ns(np.concatenate([at for at, _ in chunk.blocks]).astype(np.int64))
+        kinds = np.concatenate([b.kinds for _, b in chunk.blocks])
+        # every record's bytes, as (start, stop) in its block's data, block by block
+        datas, starts, stops = [], [], []
+        for _, block in chunk.blocks:
+            bounds = block.bounds.tolist()
+            datas.append(block.data)
+            starts.append(bounds[:-1])
+            stops.append(bounds[1:])
+        messages = np.empty(len(ns), dtype=object)
+        channels = np.where(kinds == KIND_CODES[NOTE], 4, 3).astype(np.int64)
+        raw = np.flatnonzero(kinds != KIND_CODES[NOTE])
+        pieces = [
+            piece for data, a, b in zip(datas, starts, stops, strict=True)
+            for piece in map(data.__getitem__, map(slice, a, b))
+        ]  # fmt: skip
+        if len(raw):
             at = ns[raw]
-            sec, nsec = rows(at // 1_000_000_000), rows(at % 1_000_000_000)
-            picked = [records[k][1] for k in raw]
-            lengths = rows(np.array([len(r.data) for r in picked], dtype=np.int64))
-            b64 = base64.b64encode
-            parts = zip(
-                sec, nsec, [r.direction.encode() for r in picked], lengths,
-                [b64(r.data) for r in picked], strict=True,
-            )  # fmt: skip
-            for k, text in zip(raw, map(_RAW_TEMPLATE.__mod__, parts), strict=True):
-                messages[k] = text
-        for k, (_, record) in enumerate(records):
-            if record.direction != NOTE:
-                continue
+            picked = pieces if len(raw) == len(ns) else [pieces[k] for k in raw.tolist()]
+            encode = functools.partial(binascii.b2a_base64, newline=False)
+            lengths = np.fromiter(map(len, picked), dtype=np.int64, count=len(picked))
+            cols = [
+                rows(at // 1_000_000_000), rows(at % 1_000_000_000),
+                _DIRECTION_TEXT[kinds[raw]].tolist(), rows(lengths), list(map(encode, picked)),
+            ]  # fmt: skip
+            messages[raw] = self._messages(len(raw), _RAW_TEXTS, cols)
+        for k in np.flatnonzero(kinds == KIND_CODES[NOTE]).tolist():
             message = {
                 "timestamp": _stamp(int(ns[k])),
                 "level": LEVEL_INFO,
-                "message": record.data.decode("utf-8", "replace"),
+                "message": pieces[k].decode("utf-8", "replace"),
                 "name": "orientbridge.log",
                 "file": log.path,
                 "line": 0,
             }
-            messages[k], channels[k] = _dumps(message), 4
-        order = np.argsort(ns, kind="stable").tolist()
-        times = ns.tolist()
-        return [(times[k], channels[k], messages[k]) for k in order]
+            messages[k] = _dumps(message)
+        order = np.argsort(ns, kind="stable")
+        return Events(ns[order], channels[order], messages[order].tolist())
 
     def close(self) -> dict[str, int]:
         log = self.log
@@ -529,8 +415,9 @@ class McapWriter(ChunkWriter):
                 "file": log.path,
                 "line": 0,
             }
-            damage.append((end, 4, _dumps(message)))
-        self._flush(np.zeros(0, dtype=np.int64), [], damage, final=True)
+            damage.append(_dumps(message))
+        events = Events(np.full(len(damage), end, np.int64), np.full(len(damage), 4), damage)
+        self._flush(np.zeros(0, dtype=np.int64), [], events, final=True)
         self.file.add_metadata(
             "orientbridge",
             {

@@ -120,3 +120,28 @@ def test_untimed_capture_gets_wire_times(tmp_path):
     # RVC frames are 19 bytes at 115200 baud: 10 bits per byte
     assert np.diff(times).min() >= 19 * 10 * 1e9 / 115200 - 1
     assert all(m[4]["t"] is None for m in imu)
+
+
+@pytest.mark.parametrize("suffix", [".oblog", ".bin"])
+def test_messages_made_a_slice_of_samples_at_a_time_are_the_same(tmp_path, suffix, monkeypatch):
+    """The writer turns a chunk's samples into messages a slice at a time (memory): the
+    messages, their order (raw records and notes in the same places), times and sequence
+    numbers are those of whole chunks."""
+    from orientbridge.export import mcap_file
+    from orientbridge.imusim.synth_log import write_synth_log
+
+    log = tmp_path / f"run{suffix}"
+    write_synth_log(log, "xsens", 10.0, 200.0, garbage=0.01, max_split=100)
+    whole, sliced = tmp_path / "whole.mcap", tmp_path / "sliced.mcap"
+    export_log(log, whole, "xsens")
+    monkeypatch.setattr(mcap_file, "SAMPLES_AT_ONCE", 7)
+    export_log(log, sliced, "xsens")
+
+    def listed(path):
+        messages, _ = read_mcap(path)
+        return [(m[0], m[3].log_time, m[3].sequence, m[3].data) for m in messages]
+
+    got = listed(sliced)
+    assert got == listed(whole)
+    assert sum(topic == "/orientbridge/tf" for topic, *_ in got) > 1500
+    assert suffix == ".bin" or sum(topic == "/orientbridge/raw" for topic, *_ in got) > 1500
