@@ -269,12 +269,16 @@ class LogChunks:
         lengths = np.diff(block.bounds)
         rx = (kinds == 0) & (lengths > 0)
         if self.timed:
-            at = block.t_ns
-        else:  # a record's wire time: the end of its bytes
-            at = self.wire_ns(self._position + np.cumsum(np.where(rx, lengths, 0)))
+            at = first = block.t_ns
+        else:  # a record's wire time: the end of its bytes (``first``: their start)
+            moved = np.where(rx, lengths, 0)
+            ends = self._position + np.cumsum(moved)
+            at, first = self.wire_ns(ends), self.wire_ns(ends - moved)
         past = False
-        if self.stop_ns is not None and self.timed and len(at) and at.max() > self.stop_ns:
-            cut = int(np.argmax(at > self.stop_ns))  # a later record cannot finish a sample
+        if self.stop_ns is not None and len(at) and first.max() > self.stop_ns:
+            # a later record cannot finish a sample of the window (a raw capture's samples
+            # are at the wire time of their last byte: none is in a record begun after it)
+            cut = int(np.argmax(first > self.stop_ns))
             block = block.slice(0, cut)
             kinds, lengths, rx, at, past = kinds[:cut], lengths[:cut], rx[:cut], at[:cut], True
         if not len(kinds):

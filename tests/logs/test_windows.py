@@ -52,6 +52,17 @@ def test_a_short_window_reads_a_small_part_of_the_file(logs):
     assert first > reader.size * 59 / 120 - (1 << 16)  # the bisection stopped close before
 
 
+def test_a_short_window_of_a_raw_capture_stops_reading_after_it(logs):
+    """A raw capture's window is a byte range at the wire rate: reading starts a frame before
+    it and ends with the first record begun after it."""
+    path = logs[1]
+    reader = open_log(path)
+    got, log = times(path, "bno08x-rvc", start_ns=10 * 10**9, stop_ns=11 * 10**9, reader=reader)
+    per_second = log.baud / 10  # bytes of wire time
+    assert len(got) > 0 and got.max() <= 11 * 10**9
+    assert reader.offset < 11 * per_second + (1 << 16) + 4096 < reader.size / 2  # a block more
+
+
 def test_seeking_lands_on_record_boundaries_through_damage(tmp_path):
     path = tmp_path / "d.oblog"
     write_synth_log(path, "witmotion", 60.0, 100.0, max_split=7, corrupt_record=20000)
