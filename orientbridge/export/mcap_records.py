@@ -1,7 +1,14 @@
 """MCAP files written record by record, as the MCAP specification lays them out: magic,
 header, schemas and channels, then chunks (zstd-compressed, each with its message indexes),
 metadata, the summary (schemas, channels, statistics, chunk and metadata indexes, summary
-offsets) and the footer. The caller hands over each chunk's messages already encoded."""
+offsets) and the footer. The caller hands over each chunk's messages already encoded.
+
+Chunks are compressed with zstd at a fast ("negative") level: on 1 KB of JSON per IMU sample
+the compressor is the largest single cost of an export, and level -3 runs at ~1.7x the speed
+of level 1 for files ~1.5x larger (ratio ~3 instead of ~4.5 on xsens logs). Each chunk's
+zstd frame carries its own checksum (xxhash, which every zstd decoder checks) in place of the
+chunk record's CRC-32 of the uncompressed data, which costs ~10x more; the CRC field is then
+0, which the specification defines as "not computed". The data section's CRC is written."""
 
 from __future__ import annotations
 
@@ -24,6 +31,8 @@ _MESSAGE_HEAD = np.dtype(
      ("pub", "<u8")]
 )  # fmt: skip
 _HEAD_BYTES = np.dtype((np.void, _MESSAGE_HEAD.itemsize))
+#: zstd level of the chunks (see the module docstring)
+ZSTD_LEVEL = -3
 
 
 def _string(text: str) -> bytes:
@@ -63,7 +72,7 @@ class McapFile:
 
     def __init__(self, stream: BinaryIO, library: str):
         zstd = require("zstandard", "mcap", "MCAP export")
-        self._zstd = zstd.ZstdCompressor(level=1)  # 2-3x the speed of the default level
+        self._zstd = zstd.ZstdCompressor(level=ZSTD_LEVEL, write_checksum=True)
         self.stream = stream
         self.pos = 0
         self.crc = 0  # of the data section
@@ -110,7 +119,8 @@ class McapFile:
         blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas)
         lo, hi = int(times.min()), int(times.max())
         packed = self._zstd.compress(blob)
-        body = struct.pack("<QQQI", lo, hi, len(blob), zlib.crc32(blob)) + _string("zstd")
+        # CRC 0: not computed (the zstd frame's checksum covers the data)
+        body = struct.pack("<QQQI", lo, hi, len(blob), 0) + _string("zstd")
         record = _record(OP_CHUNK, body + struct.pack("<Q", len(packed)) + packed)
         chunk_start = self.pos
         self._emit(record)

@@ -145,3 +145,27 @@ def test_messages_made_a_slice_of_samples_at_a_time_are_the_same(tmp_path, suffi
     assert got == listed(whole)
     assert sum(topic == "/orientbridge/tf" for topic, *_ in got) > 1500
     assert suffix == ".bin" or sum(topic == "/orientbridge/raw" for topic, *_ in got) > 1500
+
+
+def test_chunks_are_zstd_frames_with_checksums_and_the_data_crc_holds(xsens_log, tmp_path):
+    """The official reader validates the data section's CRC; each chunk is a zstd frame with
+    its content checksum (the chunk CRC is 0, "not computed"), so a flipped byte is caught."""
+    import zstandard
+    from mcap.records import Chunk, DataEnd
+    from mcap.stream_reader import StreamReader
+
+    out = tmp_path / "x.mcap"
+    export_log(xsens_log, out, "xsens")
+    with open(out, "rb") as f:
+        records = list(StreamReader(f, validate_crcs=True, emit_chunks=True).records)
+    chunks = [r for r in records if isinstance(r, Chunk)]
+    assert chunks and any(isinstance(r, DataEnd) and r.data_section_crc for r in records)
+    for chunk in chunks:
+        assert chunk.compression == "zstd" and chunk.uncompressed_crc == 0
+        assert zstandard.get_frame_parameters(chunk.data).has_checksum
+        data = zstandard.ZstdDecompressor().decompress(chunk.data)
+        assert len(data) == chunk.uncompressed_size
+    torn = bytearray(chunks[0].data)
+    torn[len(torn) // 2] ^= 0x40
+    with pytest.raises(zstandard.ZstdError):
+        zstandard.ZstdDecompressor().decompress(bytes(torn))
