@@ -33,7 +33,7 @@ import numpy as np
 
 from orientbridge import __version__
 from orientbridge.export.chunks import Chunk, LogChunks
-from orientbridge.export.mcap_records import McapFile
+from orientbridge.export.mcap_records import MESSAGE_HEAD_BYTES, McapFile
 from orientbridge.export.writer import ChunkWriter, WriteOptions
 from orientbridge.logs import DIRECTIONS, NOTE
 from orientbridge.logs.base import KIND_CODES
@@ -195,8 +195,8 @@ def enu_flu_quats(q: np.ndarray, frame, body) -> np.ndarray:
 
 # --------------------------------------------------------------------------- the writer
 
-#: Messages per MCAP chunk (about 1 MB uncompressed: what readers seek by).
-MESSAGES_PER_CHUNK = 4096
+#: Uncompressed bytes of messages per MCAP chunk (what readers seek by and decompress at once).
+CHUNK_BYTES = 1 << 20
 #: Samples made into messages at a time.
 SAMPLES_AT_ONCE = 8192
 TOPICS = (TOPIC_TF, TOPIC_POSE, TOPIC_IMU, TOPIC_RAW, TOPIC_LOG)
@@ -224,12 +224,27 @@ class Events:
     def none(cls) -> Events:
         return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), [])
 
+    def __len__(self) -> int:
+        return len(self.ns)
+
     def split(self, k: int) -> tuple[Events, Events]:
         """The first ``k`` events and the rest."""
         return (
             Events(self.ns[:k], self.channels[:k], self.messages[:k]),
             Events(self.ns[k:], self.channels[k:], self.messages[k:]),
         )
+
+    def __add__(self, later: Events) -> Events:
+        """These events and ``later`` ones in time order (these first at equal times)."""
+        if not len(self) or not len(later):
+            return later if not len(self) else self
+        ns = np.concatenate((self.ns, later.ns))
+        channels = np.concatenate((self.channels, later.channels))
+        messages = self.messages + later.messages
+        if (ns[1:] >= ns[:-1]).all():
+            return Events(ns, channels, messages)
+        order = np.argsort(ns, kind="stable")
+        return Events(ns[order], channels[order], [messages[k] for k in order.tolist()])
 
 
 class McapWriter(ChunkWriter):
@@ -247,22 +262,21 @@ class McapWriter(ChunkWriter):
             self.file.channel(k, k + 1, topic)
         parent = json.dumps(options.parent_frame).encode()
         child = json.dumps(options.child_frame).encode()
-        stamp = (b'{"timestamp":{"sec":', b',"nsec":')  # then the pieces of sec and nsec
-        #: the constant text of the FrameTransform and PoseInFrame messages around their
-        #: sec, nsec, x, y, z and w (in this order), as the JSON encoder writes their dicts
-        self._tf = (
-            *stamp, b'},"parent_frame_id":' + parent + b',"child_frame_id":' + child
-            + b',"translation":{"x":0.0,"y":0.0,"z":0.0},"rotation":{"x":',
-            b',"y":', b',"z":', b',"w":', b"}}\n",
-        )  # fmt: skip
-        self._pose = (
-            *stamp, b'},"frame_id":' + parent
-            + b',"pose":{"position":{"x":0.0,"y":0.0,"z":0.0},"orientation":{"x":',
-            b',"y":', b',"z":', b',"w":', b"}}}\n",
+        stamp = b'{"timestamp":{"sec":'
+        rotation = (b',"y":', b',"z":', b',"w":')
+        #: the constant text of a sample's FrameTransform and PoseInFrame messages, one after
+        #: the other and each ending in a newline, around their sec, nsec, x, y, z and w (in
+        #: this order), as the JSON encoder writes their dicts
+        self._pair = (
+            stamp, b',"nsec":', b'},"parent_frame_id":' + parent + b',"child_frame_id":' + child
+            + b',"translation":{"x":0.0,"y":0.0,"z":0.0},"rotation":{"x":', *rotation,
+            b"}}\n" + stamp, b',"nsec":', b'},"frame_id":' + parent
+            + b',"pose":{"position":{"x":0.0,"y":0.0,"z":0.0},"orientation":{"x":', *rotation,
+            b"}}}\n",
         )  # fmt: skip
 
         # messages not written yet: samples at the latest time read (a record read later at
-        # that time goes before them), and the records placed before those samples
+        # that time goes before them), and the records placed after those samples
         self._held_ns = np.zeros(0, dtype=np.int64)
         self._held: list[bytes] = []  # 3 messages per held sample
         self._held_events = Events.none()
@@ -279,33 +293,37 @@ class McapWriter(ChunkWriter):
             now, events = events, Events.none()
             if b < n:  # an event after this part's last sample goes with a later part
                 now, events = now.split(int(np.searchsorted(now.ns, ns[b - 1], side="right")))
-            self._flush(*self._sample_messages(part), now, final=False)
+            self._flush(ns[a:b], self._sample_messages(part, ns[a:b]), now, final=False)
         self.rows += n
 
-    def _sample_messages(self, chunk: Chunk) -> tuple[np.ndarray, list[bytes]]:
-        """(log time ns, [tf, pose, imu] messages) of the chunk's samples."""
+    def _sample_messages(self, chunk: Chunk, ns: np.ndarray) -> list[bytes]:
+        """The [tf, pose, imu] messages of each of the chunk's samples (log times ``ns``)."""
         log = self.log
         n = len(chunk)
-        ns = log.absolute_ns(chunk.t_ns.astype(np.int64))
         if not n:
-            return ns, []
+            return []
         batch = chunk.as_batch(log.protocol)
         if batch is not None:
             q = enu_flu_quats(batch.q, batch.frame, batch.body)
-            imu = jsonl_text(batch, chunk.seconds()).split(b"\n")[:-1]
+            imu = jsonl_text(batch, chunk.seconds()).split(b"\n")
         else:
             samples = chunk.samples
             q = np.array([enu_flu_quat(s) for s in samples], dtype=np.float64)
             t = chunk.seconds()
             times = [None] * n if t is None else t.tolist()
             records = [sample_record(s, x) for s, x in zip(samples, times, strict=True)]
-            imu = records_text(records).split(b"\n")[:-1]
+            imu = records_text(records).split(b"\n")
         cols = [rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)]
         cols += [rows(q[:, k]) for k in (1, 2, 3, 0)]
-        tf, pose = (self._messages(n, texts, cols) for texts in (self._tf, self._pose))
+        # both messages of a sample woven at once from the same pieces; each ends in a
+        # newline, which JSON text holds nowhere else: the lines are the messages
+        parts: list = [self._pair[0]]
+        for col, text in zip(cols + cols, self._pair[1:], strict=True):
+            parts += [col, text]
+        pair = b"".join(weave(n, parts)).split(b"\n")  # tf, pose, tf, pose, ..., b""
         out: list[bytes] = [b""] * (3 * n)
-        out[0::3], out[1::3], out[2::3] = tf, pose, imu
-        return ns, out
+        out[0::3], out[1::3], out[2::3] = pair[0:-1:2], pair[1::2], imu[:-1]
+        return out
 
     @staticmethod
     def _messages(n: int, texts: tuple[bytes, ...], cols: list[list[bytes]]) -> list[bytes]:
@@ -316,7 +334,7 @@ class McapWriter(ChunkWriter):
             parts += [col, text]
         return b"".join(weave(n, parts)).split(b"\n")[:-1]
 
-    def _flush(self, ns, messages, events: Events, final: bool) -> None:
+    def _flush(self, ns: np.ndarray, messages: list[bytes], events: Events, final: bool) -> None:
         """Write what is settled of the held and the new messages; hold the rest.
 
         A record goes before the first sample at or after its time (the order of the samples
@@ -324,38 +342,41 @@ class McapWriter(ChunkWriter):
         read next may share that time."""
         ns = np.concatenate((self._held_ns, ns))
         messages = self._held + messages
-        held = self._held_events
-        ev_times = np.concatenate((held.ns, events.ns))
-        by_time = np.argsort(ev_times, kind="stable")  # the held ones first at equal times
-        ev_times = ev_times[by_time]
-        ev_channels = np.concatenate((held.channels, events.channels))[by_time]
-        ev_messages = np.array(held.messages + events.messages, dtype=object)[by_time]
+        events = self._held_events + events
         n = len(ns)
-        place = np.searchsorted(ns, ev_times, side="left")
-        frontier = self.log.absolute_ns(self.log.read_ns)
-        settled = n if final else int(np.searchsorted(ns, frontier, side="left"))
-        if settled < n:
-            go = place < settled
-            self._held_events = Events(ev_times[~go], ev_channels[~go], ev_messages[~go].tolist())
-            place, ev_times, ev_channels = place[go], ev_times[go], ev_channels[go]
-            ev_messages = ev_messages[go]
-        else:
-            self._held_events = Events.none()
+        place = np.searchsorted(ns, events.ns, side="left")  # the sample each event precedes
+        settled = n
+        if not final:
+            settled = int(np.searchsorted(ns, self.log.absolute_ns(self.log.read_ns), "left"))
+        go = len(events) if settled == n else int(np.searchsorted(place, settled, "left"))
+        now, self._held_events = events.split(go)
         self._held_ns, self._held = ns[settled:], messages[3 * settled :]
-        ns, messages = ns[:settled], messages[: 3 * settled]
-        keys = np.concatenate((np.repeat(np.arange(settled), 3), place))
-        kinds = np.concatenate((np.ones(3 * settled, np.int8), np.zeros(len(place), np.int8)))
-        order = np.lexsort((np.arange(len(keys)), kinds, keys))
-        channels = np.concatenate(
-            (np.tile(np.array([0, 1, 2], dtype=np.int64), settled), ev_channels)
-        )
-        times = np.concatenate((np.repeat(ns, 3), ev_times))
-        every = np.empty(len(keys), dtype=object)
-        every[: 3 * settled] = messages
-        every[3 * settled :] = ev_messages
-        for k in range(0, len(order), MESSAGES_PER_CHUNK):  # MCAP chunks of about 1 MB
-            part = order[k : k + MESSAGES_PER_CHUNK]
-            self.file.chunk(channels[part], times[part], every[part].tolist())
+        place, m = place[: len(now)], len(now)
+        # where each message goes: sample i's three after the events placed up to sample i
+        first = 3 * np.arange(settled) + np.searchsorted(place, np.arange(settled), "right")
+        at = 3 * place + np.arange(m)
+        channels = np.empty(3 * settled + m, dtype=np.int64)
+        times = np.empty(3 * settled + m, dtype=np.int64)
+        for k in range(3):
+            channels[first + k], times[first + k] = k, ns[:settled]
+        channels[at], times[at] = now.channels, now.ns
+        if m:
+            every = np.empty(len(times), dtype=object)
+            for k in range(3):
+                every[first + k] = messages[k : 3 * settled : 3]
+            every[at] = now.messages
+            ordered = every.tolist()
+        else:
+            ordered = messages[: 3 * settled]
+        if not ordered:
+            return
+        lengths = np.fromiter(map(len, ordered), dtype=np.int64, count=len(ordered))
+        ends = np.cumsum(lengths + MESSAGE_HEAD_BYTES)
+        count = -(-int(ends[-1]) // CHUNK_BYTES)  # MCAP chunks of about CHUNK_BYTES, even
+        cuts = np.searchsorted(ends, np.arange(1, count) * (ends[-1] / count), "left") + 1
+        for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(ordered)], strict=True):
+            if a < b:
+                self.file.chunk(channels[a:b], times[a:b], ordered[a:b], lengths[a:b])
 
     def _events(self, chunk: Chunk) -> Events:
         """The messages of the chunk's raw records and notes, in time order (records of the

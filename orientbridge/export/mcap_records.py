@@ -20,7 +20,7 @@ import numpy as np
 
 from orientbridge.extras import require
 
-__all__ = ["MAGIC", "McapFile", "messages_blob"]
+__all__ = ["MAGIC", "MESSAGE_HEAD_BYTES", "McapFile", "messages_blob"]
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -31,6 +31,7 @@ _MESSAGE_HEAD = np.dtype(
      ("pub", "<u8")]
 )  # fmt: skip
 _HEAD_BYTES = np.dtype((np.void, _MESSAGE_HEAD.itemsize))
+MESSAGE_HEAD_BYTES = _MESSAGE_HEAD.itemsize  #: a Message record's bytes before its data
 #: zstd level of the chunks (see the module docstring)
 ZSTD_LEVEL = -3
 
@@ -49,10 +50,14 @@ def _record(op: int, body: bytes) -> bytes:
     return struct.pack("<BQ", op, len(body)) + body
 
 
-def messages_blob(channels, sequences, times, datas: list[bytes]) -> tuple[bytes, np.ndarray]:
-    """The Message records of one chunk in order, and where each starts in the blob."""
+def messages_blob(
+    channels, sequences, times, datas: list[bytes], lengths: np.ndarray | None = None
+) -> tuple[bytes, np.ndarray]:
+    """The Message records of one chunk in order, and where each starts in the blob
+    (``lengths``: of ``datas``, when known)."""
     n = len(datas)
-    lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+    if lengths is None:
+        lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
     head = np.empty(n, dtype=_MESSAGE_HEAD)
     head["op"] = OP_MESSAGE
     head["len"] = lengths + 22
@@ -106,8 +111,11 @@ class McapFile:
         self.counts[cid] = 0
         self._emit(record)
 
-    def chunk(self, channels: np.ndarray, times: np.ndarray, datas: list[bytes]) -> None:
-        """One chunk of messages (in this order); sequences count per channel."""
+    def chunk(
+        self, channels: np.ndarray, times: np.ndarray, datas: list[bytes], lengths=None
+    ) -> None:
+        """One chunk of messages (in this order; ``lengths`` of ``datas`` when known);
+        sequences count per channel."""
         if not datas:
             return
         sequences = np.empty(len(datas), dtype=np.int64)
@@ -116,7 +124,7 @@ class McapFile:
             count = int(np.count_nonzero(mine))
             sequences[mine] = np.arange(self.counts[cid], self.counts[cid] + count)
             self.counts[cid] += count
-        blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas)
+        blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas, lengths)
         lo, hi = int(times.min()), int(times.max())
         packed = self._zstd.compress(blob)
         # CRC 0: not computed (the zstd frame's checksum covers the data)
