@@ -40,7 +40,7 @@ class ParquetWriter(ChunkWriter):
 
     def _schema(self):
         pa = self.pa
-        text = pa.dictionary(pa.int32(), pa.string())
+        text = self._text_type = pa.dictionary(pa.int32(), pa.string())
         types = {"seq": pa.int64(), "status": pa.int64(), "device_euler_seq": text,
                  "protocol": text}  # fmt: skip
         fields = [pa.field(n, types.get(n, pa.float64())) for n in self.names]
@@ -70,10 +70,13 @@ class ParquetWriter(ChunkWriter):
 
     def _open(self):
         # dictionary pages for the texts only: tried on every float column (pyarrow's
-        # default), they cost 60 % of the writing time and make the file larger
+        # default), they cost 60 % of the writing time and make the file larger. The floats
+        # are stored byte-stream-split (their bytes regrouped by significance before zstd:
+        # a 10 min log's file 18 % smaller, written in half the time)
+        floats = [f.name for f in self.schema if f.type == self.pa.float64()]
         return self._pq.ParquetWriter(
             self._out, self.schema, compression="zstd", compression_level=1,
-            use_dictionary=list(_TEXTS),
+            use_dictionary=list(_TEXTS), use_byte_stream_split=floats,
         )  # fmt: skip
 
     def _table(self, chunk: Chunk):
@@ -86,47 +89,81 @@ class ParquetWriter(ChunkWriter):
         angles = quat_to_euler(batch.q, seq, degrees=True)[0]
         margin = np.degrees(gimbal_margin(batch.q, seq))
         t = chunk.seconds()
-        nan = np.full(n, np.nan)
+        floats = self._floats
 
-        def floats(values):
-            values = nan if values is None else np.ascontiguousarray(values)
-            absent = np.isnan(values)
-            if not absent.any():
-                return pa.array(values, type=pa.float64())
-            return pa.array(values, type=pa.float64(), mask=absent)  # NaN -> null
-
-        def ints(values):
-            if values is None:
-                return pa.nulls(n, type=pa.int64())
-            return pa.array(values, type=pa.int64(), mask=values == -1)
-
-        def text(value, mask=None):
-            if value is None:  # several Euler sequences in one chunk
-                values = [s.euler_seq if s.euler is not None else None for s in chunk.samples]
-                return pa.array(values, type=pa.string()).dictionary_encode()
-            return pa.DictionaryArray.from_arrays(
-                pa.array(np.zeros(n, dtype=np.int32), mask=mask), pa.array([value])
-            )
-
-        cols = [floats(t), floats(batch.device_t), ints(batch.seq)]
-        cols += [floats(batch.q[:, k]) for k in range(4)]
-        cols += [floats(angles[:, k]) for k in range(3)]
-        cols.append(floats(margin))
+        cols = [floats(t, n), floats(batch.device_t, n), self._ints(batch.seq, n)]
+        cols += [floats(batch.q[:, k], n) for k in range(4)]
+        cols += [floats(angles[:, k], n) for k in range(3)]
+        cols.append(floats(margin, n))
         if batch.euler is None:
-            cols.append(pa.nulls(n, type=pa.dictionary(pa.int32(), pa.string())))
-            cols += [floats(None)] * 3
+            cols.append(pa.nulls(n, type=self._text_type))
+            cols += [floats(None, n)] * 3
         else:
-            absent = np.isnan(batch.euler[:, 0])
-            cols.append(text(batch.euler_seq, absent))
+            if batch.euler_seq is None:  # several Euler sequences in one chunk
+                names = [s.euler_seq if s.euler is not None else None for s in chunk.samples]
+                cols.append(self._texts(names))
+            else:
+                cols.append(self._text(batch.euler_seq, ~np.isnan(batch.euler[:, 0])))
             device = batch.euler * (180.0 / np.pi)
-            cols += [floats(device[:, k]) for k in range(3)]
+            cols += [floats(device[:, k], n) for k in range(3)]
         for key in _VECTORS:
             value = getattr(batch, key)
-            cols += [floats(None if value is None else value[:, k]) for k in range(3)]
-        cols.append(floats(batch.temp_c))
-        cols.append(ints(batch.status))
-        cols.append(text(batch.protocol))
+            cols += [floats(None if value is None else value[:, k], n) for k in range(3)]
+        cols.append(floats(batch.temp_c, n))
+        cols.append(self._ints(batch.status, n))
+        cols.append(self._text(batch.protocol, np.ones(n, dtype=bool)))
         return pa.Table.from_arrays(cols, schema=self.schema)
+
+    # Arrays are built from their buffers: `pa.array` of a numpy array imports pandas when it
+    # is installed (half a second of a process's start) and inspects every value on the way.
+
+    def _array(self, kind, present: np.ndarray, data: np.ndarray, *more, dictionary=None):
+        """An array of ``kind`` over numpy buffers (``data``, then ``more``), null where not
+        ``present``; a dictionary array when ``dictionary`` is given (``data``: its codes)."""
+        pa = self.pa
+        n = len(present)
+        nulls = n - int(np.count_nonzero(present))
+        valid = pa.py_buffer(np.packbits(present, bitorder="little")) if nulls else None
+        buffers = [valid, *(pa.py_buffer(b) for b in (data, *more))]
+        if dictionary is not None:
+            return pa.DictionaryArray.from_buffers(kind, n, buffers, dictionary, null_count=nulls)
+        return pa.Array.from_buffers(kind, n, buffers, null_count=nulls)
+
+    def _floats(self, values: np.ndarray | None, n: int):
+        """float64, NaN -> null."""
+        if values is None:
+            return self.pa.nulls(n, type=self.pa.float64())
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        return self._array(self.pa.float64(), ~np.isnan(values), values)
+
+    def _ints(self, values: np.ndarray | None, n: int):
+        """int64, -1 -> null."""
+        if values is None:
+            return self.pa.nulls(n, type=self.pa.int64())
+        values = np.ascontiguousarray(values, dtype=np.int64)
+        return self._array(self.pa.int64(), values != -1, values)
+
+    def _text(self, value: str, present: np.ndarray):
+        """``value`` where ``present``, else null; dictionary-encoded."""
+        codes = np.zeros(len(present), dtype=np.int32)
+        return self._array(self._text_type, present, codes, dictionary=self._strings([value]))
+
+    def _texts(self, values: list[str | None]):
+        """Strings or None, dictionary-encoded (codes in order of first appearance)."""
+        seen: dict[str, int] = {}
+        codes = [-1 if v is None else seen.setdefault(v, len(seen)) for v in values]
+        codes = np.array(codes, dtype=np.int32)
+        present = codes >= 0
+        codes[~present] = 0
+        return self._array(self._text_type, present, codes, dictionary=self._strings(list(seen)))
+
+    def _strings(self, texts: list[str]):
+        """A string array of ``texts`` (no nulls)."""
+        data = [t.encode() for t in texts]
+        offsets = np.zeros(len(data) + 1, dtype=np.int32)
+        np.cumsum([len(d) for d in data], out=offsets[1:])
+        joined = np.frombuffer(b"".join(data), dtype=np.uint8)
+        return self._array(self.pa.string(), np.ones(len(data), dtype=bool), offsets, joined)
 
     def close(self) -> dict[str, int]:
         if self._writer is None:  # no samples: an empty file with the columns

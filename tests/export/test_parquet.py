@@ -84,3 +84,53 @@ def test_cli_writes_parquet_and_a_missing_extra_names_it(exported, tmp_path, cap
     monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
     assert main(["export", str(log), "-o", str(tmp_path / "y.parquet"), "--quiet"]) == 1
     assert "pip install 'orientbridge[parquet]'" in capsys.readouterr().err
+
+
+def test_samples_with_several_euler_sequences_and_nan_values_match_the_csv(tmp_path):
+    """The streaming path's chunks (samples, not arrays): several Euler sequences in one chunk
+    and a NaN where a value is present (both null in Parquet, empty cells in the CSV)."""
+    from orientbridge.export.chunks import Chunk, LogChunks
+    from orientbridge.export.csv_file import CsvWriter
+    from orientbridge.export.parquet_file import ParquetWriter
+    from orientbridge.export.writer import WriteOptions
+    from orientbridge.protocols import Sample
+
+    log_path = tmp_path / "x.oblog"
+    write_synth_log(log_path, "xsens", 0.1, 100.0)
+    q = (0.9, 0.1, -0.3, 0.2)
+    samples = [
+        Sample("text", q, 0, euler=(0.1, 0.2, 0.3), euler_seq="ZYX", seq=4, temp_c=21.5),
+        Sample("text", q, 1, euler=(0.3, 0.2, 0.1), euler_seq="XYZ", seq=None, temp_c=None),
+        Sample("text", q, 2, euler=None, accel=(float("nan"), 1.0, 2.0), status=7),
+        Sample("text", q, 3, euler=(0.0, 0.5, 1.0), euler_seq="ZYX", temp_c=float("nan")),
+    ]
+    chunk = Chunk(np.array([s.t_ns for s in samples]), True, samples=samples)
+    for cls, suffix in ((CsvWriter, ".csv"), (ParquetWriter, ".parquet")):
+        writer = cls(str(tmp_path / f"x{suffix}"), LogChunks(log_path), WriteOptions())
+        writer.write(chunk)
+        writer.close()
+    want = pd.read_csv(tmp_path / "x.csv")
+    got = pd.read_parquet(tmp_path / "x.parquet")
+    table = pq.read_table(tmp_path / "x.parquet")
+    assert table["device_euler_seq"].to_pylist() == ["ZYX", "XYZ", None, "ZYX"]
+    assert got["seq"].isna().tolist() == [False, True, True, True] and got["seq"][0] == 4
+    for name in want.columns:
+        if name not in ("device_euler_seq", "protocol"):
+            np.testing.assert_array_equal(got[name].to_numpy(float), want[name].to_numpy(float))
+
+
+def test_export_does_not_import_pandas(tmp_path):
+    """pyarrow imports pandas (half a second) when handed numpy arrays; the writer hands it
+    buffers, so an export starts as fast as pyarrow alone allows."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "x.oblog"
+    write_synth_log(log, "xsens", 1.0, 100.0)
+    code = (
+        "import sys; from orientbridge.cli import main; "
+        f"status = main(['export', {str(log)!r}, '-o', {str(tmp_path / 'x.parquet')!r}, "
+        "'--quiet']); print(status, 'pandas' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["0", "False"]
