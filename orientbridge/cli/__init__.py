@@ -8,6 +8,7 @@ means adding a module, nothing else.
 
 from __future__ import annotations
 
+import os
 import sys
 
 from orientbridge.cli import _contract  # light: the signal handlers go in before heavy imports
@@ -47,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default: sys.argv[1:]) under the contract of
     docs/cli.md; returns the exit status."""
     command: list[str | None] = [None]
+    if argv is None:
+        # numpy's OpenBLAS starts a thread per core that spins for ~0.1 s of CPU as numpy is
+        # imported; the command line's arrays are too small for threaded BLAS to pay
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
     def body() -> int:
         words = sys.argv[1:] if argv is None else argv

@@ -10,7 +10,7 @@ from pathlib import Path
 from orientbridge.cli._contract import FAILURE, IMU_SOURCE, USAGE, stdout_gone
 from orientbridge.cli.common import AUTO, CliError
 from orientbridge.output import FORMATS, make_output
-from orientbridge.protocols import ParserStats, names
+from orientbridge.protocols import ParserStats, get_protocol, names
 from orientbridge.protocols.frames import to_ros_enu_flu
 
 _EULER = re.compile(r"^([xyz]{3}|[XYZ]{3})$")
@@ -84,8 +84,6 @@ PROTOCOL_HELP = "IMU protocol: a name listed below, or auto to detect it from th
 
 def protocols_epilog() -> str:
     """The --help paragraph listing every protocol name with the devices that speak it."""
-    from orientbridge.protocols import get_protocol
-
     rows = [(name, getattr(get_protocol(name), "devices", "") or "") for name in names()]
     rows.append((AUTO, "detect it from the first bytes (polled devices such as bno055 excepted)"))
     width = max(len(name) for name, _ in rows)
@@ -102,15 +100,15 @@ def add_protocol_epilog(p) -> None:
 def check_protocol(name: str | None) -> str | None:
     if name is None or name == AUTO:
         return name
-    known = names()
-    if name not in known:
-        from orientbridge.protocols import get_protocol
-
+    try:
+        get_protocol(name)  # imports its family only
+    except ValueError:
+        known = names()
         listed = "; ".join(f"{n} ({getattr(get_protocol(n), 'devices', '') or n})" for n in known)
         raise CliError(
             f"unknown protocol {name!r}; type --protocol auto to detect it, or one of: "
             f"{listed or 'none'}"
-        )
+        ) from None
     return name
 
 

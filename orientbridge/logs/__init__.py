@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import importlib
 import os
-from importlib.metadata import entry_points
 from pathlib import Path
 
 from orientbridge.logs.base import (
@@ -82,6 +81,8 @@ def _load_entry_points() -> None:
     if _entry_points_loaded:
         return
     _entry_points_loaded = True
+    from importlib.metadata import entry_points  # 25 ms and a scan of site-packages: on demand
+
     groups = (("orientbridge.logs.readers", READERS), ("orientbridge.logs.writers", WRITERS))
     for group, table in groups:
         for ep in entry_points(group=group):
@@ -89,7 +90,8 @@ def _load_entry_points() -> None:
 
 
 def _reader_for_suffix(suffix: str) -> type[LogReader] | None:
-    _load_entry_points()
+    if suffix not in READERS:  # an entry point never replaces a built-in reader (setdefault)
+        _load_entry_points()
     for name in PLUGIN_MODULES.get(suffix, ()) if suffix not in READERS else ():
         try:
             module = importlib.import_module(name)

@@ -15,7 +15,6 @@ from orientbridge.output.records import (
     csv_row,
     sample_record,
 )
-from orientbridge.output.table import LiveTable
 from orientbridge.output.writers import CsvOutput, JsonlOutput
 
 __all__ = [
@@ -47,5 +46,16 @@ def make_output(
     if fmt == "csv":
         return CsvOutput(stream, flush_every, euler_seq)
     if fmt == "table":
+        from orientbridge.output.table import LiveTable
+
         return LiveTable(stream, euler_seq=euler_seq, **table_options)
     raise ValueError(f"unknown output format {fmt!r}; use one of {', '.join(FORMATS)}")
+
+
+def __getattr__(name: str):
+    # the live table is imported when it is asked for: the log commands never draw one
+    if name == "LiveTable":
+        from orientbridge.output.table import LiveTable
+
+        return LiveTable
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -4,13 +4,16 @@ Built-in protocols live in this package's family packages (``xsens/``, ``bno08x/
 docs/architecture.md): each family's ``__init__`` lists its `Parser` subclasses, each with a
 unique ``name``, in ``PROTOCOLS``. Third parties add theirs through the entry-point group
 ``orientbridge.protocols`` (``name = "package.module:ParserClass"``).
+
+A name is looked up in the family its name begins with first (``bno08x-rvc`` in ``bno08x/``),
+so a command that decodes one protocol imports that family only; `names` and a name no family
+begins with load them all, and the entry points.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
-from importlib.metadata import entry_points
 
 from orientbridge.protocols.base import Parser, ParserStats, Sample
 from orientbridge.protocols.resolved import ResolvedProtocol
@@ -43,17 +46,36 @@ def register(cls: type[Parser]) -> type[Parser]:
     return cls
 
 
+def entry_points(group: str):
+    """The installed entry points of ``group`` (importlib.metadata, 25 ms to import: only
+    imported when every protocol is listed)."""
+    from importlib.metadata import entry_points as installed
+
+    return installed(group=group)
+
+
+def _families() -> list[str]:
+    """The family packages (shared modules and the old flat paths hold no family of their own)."""
+    return [
+        info.name
+        for info in pkgutil.iter_modules(__path__)
+        if info.ispkg and not info.name.startswith("_")
+    ]
+
+
+def _load_family(family: str) -> None:
+    module = importlib.import_module(f"{__name__}.{family}")
+    for cls in getattr(module, "PROTOCOLS", ()):
+        register(cls)
+
+
 def _load() -> None:
     global _loaded
     if _loaded:
         return
     _loaded = True
-    for info in pkgutil.iter_modules(__path__):
-        if not info.ispkg or info.name.startswith("_"):
-            continue  # shared modules and the old flat paths hold no family of their own
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        for cls in getattr(module, "PROTOCOLS", ()):
-            register(cls)
+    for family in _families():
+        _load_family(family)
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         cls = ep.load()
         if cls.name != ep.name:
@@ -69,7 +91,13 @@ def names() -> list[str]:
 
 def get_protocol(name: str) -> type[Parser]:
     """The parser class registered as ``name``; ValueError lists the known names otherwise."""
-    _load()
+    if name not in _REGISTRY and not _loaded:
+        key = name.replace("-", "_")
+        for family in _families():
+            if key.startswith(family):
+                _load_family(family)
+        if name not in _REGISTRY:
+            _load()
     try:
         return _REGISTRY[name]
     except KeyError:

@@ -231,3 +231,17 @@ def test_discovery_also_loads_the_entry_point_group(monkeypatch):
     assert protocols.names() == sorted([*PARSER_CLASSES, "third-party-test"])
     assert protocols.get_protocol("third-party-test") is _ThirdPartyParser
     assert asked == [protocols.ENTRY_POINT_GROUP]
+
+
+@pytest.mark.usefixtures("fresh_registry")
+def test_a_name_loads_only_the_family_it_begins_with(monkeypatch):
+    """A command that decodes one protocol imports that family alone (no entry-point scan);
+    listing the names, or a name no family begins with, loads them all."""
+    asked = []
+    monkeypatch.setattr(protocols, "entry_points", lambda group: asked.append(group) or [])
+    assert protocols.get_protocol("bno08x-rvc").name == "bno08x-rvc"
+    assert sorted(protocols._REGISTRY) == ["bno08x-rvc", "bno08x-shtp"] and asked == []
+    with pytest.raises(ValueError, match=r"unknown protocol 'nope'; known protocols: .*xsens"):
+        protocols.get_protocol("nope")
+    assert asked == [protocols.ENTRY_POINT_GROUP]
+    assert protocols.names() == sorted(PARSER_CLASSES)
