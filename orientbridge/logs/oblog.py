@@ -18,6 +18,8 @@ resynchronises on the next SYNC whose record checks out. See firmware_protocols/
 
 from __future__ import annotations
 
+import functools
+import itertools
 import json
 import os
 import struct
@@ -398,34 +400,127 @@ def _valid_run(buf: bytes, pos: int) -> tuple[RecordBlock | None, int]:
     ok = (head["kind"] <= 2) & (length <= MAX_PAYLOAD) & (end <= n)
     # follow the chain: each record's end must be the start of the next
     link = np.searchsorted(cand, end)
-    link_ok = (link < len(cand)) & (cand[np.minimum(link, len(cand) - 1)] == end)
-    chain: list[int] = []
-    i, links, fine, linked = 0, link.tolist(), ok.tolist(), link_ok.tolist()
-    while fine[i]:
-        chain.append(i)
-        if not linked[i]:
-            break
-        i = links[i]
-    if not chain:
+    linked = (link < len(cand)) & (cand[np.minimum(link, len(cand) - 1)] == end)
+    at = _chain(ok, link, linked)
+    if not len(at):
         return None, pos
-    at = np.asarray(chain, dtype=np.int64)
     starts, stops = cand[at], end[at]
-    view = memoryview(buf)
-    crc32 = zlib.crc32
-    first, last = starts.tolist(), (stops - 4).tolist()
-    crcs = np.array([crc32(view[a:b]) for a, b in zip(first, last, strict=True)], np.uint32)
-    stored = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(arr, 4)[stops - 4]).view(
-        "<u4"
-    )[:, 0]
-    bad = np.flatnonzero(crcs != stored)
-    if len(bad):
-        at, starts, stops = at[: bad[0]], starts[: bad[0]], stops[: bad[0]]
+    good = _crc_prefix(buf, arr, starts, stops)
+    if good < len(at):
+        at, starts, stops = at[:good], starts[:good], stops[:good]
         if not len(at):
             return None, pos
     lengths = length[at]
     bounds = np.zeros(len(at) + 1, dtype=np.int64)
     np.cumsum(lengths, out=bounds[1:])
-    heads = (starts + _REC.size).tolist()
-    data = b"".join([buf[a:b] for a, b in zip(heads, (stops - 4).tolist(), strict=True)])
+    data = _payloads(buf, arr, starts, lengths)
     block = RecordBlock(data, bounds, head["kind"][at].astype(np.uint8), head["t_ns"][at])
     return block, int(stops[-1])
+
+
+def _chain(ok: np.ndarray, link: np.ndarray, linked: np.ndarray) -> np.ndarray:
+    """Indices of the candidates chained from the first one: each is plausible (``ok``) and
+    starts where the one before it ends (``link``: the candidate at a record's end, if
+    ``linked``); the chain stops at the first that is not plausible or not followed by one.
+
+    The candidates some plausible record points at (and the first) hold the whole chain; a
+    sync pair inside a payload is in it only when another such pair happens to point at it,
+    which the walk below (the slow path) then sorts out.
+    """
+    reach = np.zeros(len(ok), dtype=bool)
+    reach[0] = True
+    reach[link[ok & linked]] = True
+    nodes = np.flatnonzero(reach)
+    good = ok[nodes]
+    steps = linked[nodes[:-1]] & (link[nodes[:-1]] == nodes[1:])
+    stop = len(nodes)
+    if not good.all():
+        stop = int(np.argmin(good))  # the chain ends before the first implausible one
+    broken = np.flatnonzero(~steps[:stop])  # a record not followed by the next node
+    if len(broken):
+        k = int(broken[0])
+        if linked[nodes[k]]:  # it points past the next node: not a plain chain
+            return _walk(ok, link, linked)
+        stop = k + 1
+    return nodes[:stop]
+
+
+def _walk(ok: np.ndarray, link: np.ndarray, linked: np.ndarray) -> np.ndarray:
+    """`_chain` one candidate at a time."""
+    chain: list[int] = []
+    i, links, fine, follows = 0, link.tolist(), ok.tolist(), linked.tolist()
+    while fine[i]:
+        chain.append(i)
+        if not follows[i]:
+            break
+        i = links[i]
+    return np.asarray(chain, dtype=np.int64)
+
+
+def _crc_prefix(buf: bytes, arr: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> int:
+    """How many of the back-to-back records at ``starts``/``stops`` pass their CRC, counted
+    up to the first that fails.
+
+    The run is checked with one CRC-32 pass: CRC-32 is affine, and a record followed by its
+    own CRC always leaves the register at the same residue, so the CRC of a run of valid
+    records depends only on their lengths; it is compared with that of a run of the same
+    lengths built of zeros and their CRCs. Damage confined to one record always changes it
+    (the same errors its own check catches); on a mismatch each record is checked.
+    """
+    view = memoryview(buf)
+    first, last = int(starts[0]), int(stops[-1])
+    if len(starts) > 1 and zlib.crc32(view[first:last]) == _valid_run_crc(stops - starts):
+        return len(starts)
+    crc32 = zlib.crc32
+    stored = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(arr, 4)[stops - 4])
+    for k, (a, b, want) in enumerate(
+        zip(starts.tolist(), (stops - 4).tolist(), stored.view("<u4")[:, 0].tolist(), strict=True)
+    ):
+        if crc32(view[a:b]) != want:
+            return k
+    return len(starts)
+
+
+def _valid_run_crc(sizes: np.ndarray) -> int:
+    """The CRC-32 of back-to-back valid records of ``sizes`` bytes each (framing included)."""
+    template = np.zeros(int(sizes.sum()), dtype=np.uint8)
+    if (sizes == sizes[0]).all():
+        crcs = np.uint32(_zeros_crc(int(sizes[0]) - 4))
+    else:
+        unique, inverse = np.unique(sizes, return_inverse=True)
+        crcs = np.array([_zeros_crc(int(s) - 4) for s in unique.tolist()], np.uint32)[inverse]
+    tails = np.cumsum(sizes) - 4
+    for b in range(4):  # each record's stored CRC, little-endian, in its last 4 bytes
+        template[tails + b] = (crcs >> np.uint32(8 * b)).astype(np.uint8)
+    return zlib.crc32(template)
+
+
+@functools.lru_cache(maxsize=4096)
+def _zeros_crc(size: int) -> int:
+    return zlib.crc32(bytes(size))
+
+
+def _payloads(buf: bytes, arr: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> bytes:
+    """The payloads of the back-to-back records at ``starts``, one after the other.
+
+    Runs of records of one length are cut out of a (records, size) view of the bytes at once;
+    records of ever-changing lengths are sliced one by one.
+    """
+    n = len(starts)
+    breaks = np.flatnonzero(np.diff(lengths)) + 1
+    if len(breaks) > n // 8:
+        heads = (starts + _REC.size).tolist()
+        tails = (starts + _REC.size + lengths).tolist()
+        return b"".join([buf[a:b] for a, b in zip(heads, tails, strict=True)])
+    out = np.empty(int(lengths.sum()), dtype=np.uint8)
+    done = 0
+    for a, b in itertools.pairwise([0, *breaks.tolist(), n]):
+        length = int(lengths[a])
+        size = length + RECORD_OVERHEAD
+        first = int(starts[a])
+        rows = arr[first : first + (b - a) * size].reshape(b - a, size)
+        out[done : done + (b - a) * length].reshape(b - a, length)[:] = rows[
+            :, _REC.size : _REC.size + length
+        ]
+        done += (b - a) * length
+    return out.tobytes()
