@@ -10,8 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from orientbridge.logs import NOTE, RX, TX, Record, create_log, open_log
-from orientbridge.logs import oblog
+from orientbridge.logs import NOTE, RX, TX, Record, create_log, oblog, open_log
 from orientbridge.logs.oblog import SYNC, _valid_run_crc
 
 RUNS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
