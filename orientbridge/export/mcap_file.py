@@ -199,6 +199,9 @@ def enu_flu_quats(q: np.ndarray, frame, body) -> np.ndarray:
 CHUNK_BYTES = 1 << 20
 #: Samples made into messages at a time.
 SAMPLES_AT_ONCE = 8192
+#: Samples whose tf and pose texts are woven at once: the pieces of about a thousand stay in
+#: the CPU's caches while they are joined (8192 at once take ~1.8x as long).
+TEXT_ROWS = 1024
 TOPICS = (TOPIC_TF, TOPIC_POSE, TOPIC_IMU, TOPIC_RAW, TOPIC_LOG)
 SCHEMAS = (FRAME_TRANSFORM_SCHEMA, POSE_IN_FRAME_SCHEMA, SAMPLE_SCHEMA, RAW_SCHEMA, LOG_SCHEMA)
 
@@ -210,6 +213,26 @@ _RAW_TEXTS = (
     b'"}\n',
 )  # fmt: skip
 _DIRECTION_TEXT = np.array([d.encode() for d in DIRECTIONS], dtype=object)  #: by KIND_CODES
+_BASE64 = functools.partial(binascii.b2a_base64, newline=False)
+
+
+def _raw_messages(ns: np.ndarray, kinds: np.ndarray, lengths: np.ndarray, datas) -> list[bytes]:
+    """The RawBytes messages of serial records (log times, `KIND_CODES`, byte counts, bytes),
+    woven from `_RAW_TEXTS` and the columns' pieces `TEXT_ROWS` at a time (each message ends
+    in a newline, which JSON text holds nowhere else: the lines are the messages)."""
+    out: list[bytes] = []
+    for a in range(0, len(ns), TEXT_ROWS):
+        at, b = ns[a : a + TEXT_ROWS], a + TEXT_ROWS
+        cols = [
+            rows(at // 1_000_000_000), rows(at % 1_000_000_000),
+            _DIRECTION_TEXT[kinds[a:b]].tolist(), rows(lengths[a:b]),
+            list(map(_BASE64, datas[a:b])),
+        ]  # fmt: skip
+        parts: list = [_RAW_TEXTS[0]]
+        for col, text in zip(cols, _RAW_TEXTS[1:], strict=True):
+            parts += [col, text]
+        out += b"".join(weave(len(at), parts)).split(b"\n")[:-1]
+    return out
 
 
 @dataclass
@@ -313,26 +336,25 @@ class McapWriter(ChunkWriter):
             times = [None] * n if t is None else t.tolist()
             records = [sample_record(s, x) for s, x in zip(samples, times, strict=True)]
             imu = records_text(records).split(b"\n")
+        out: list[bytes] = [b""] * (3 * n)
+        out[2::3] = imu[:-1]
+        for a in range(0, n, TEXT_ROWS):
+            pair = self._tf_pose(ns[a : a + TEXT_ROWS], q[a : a + TEXT_ROWS])
+            b = min(n, a + TEXT_ROWS)
+            out[3 * a : 3 * b : 3], out[3 * a + 1 : 3 * b : 3] = pair[0::2], pair[1::2]
+        return out
+
+    def _tf_pose(self, ns: np.ndarray, q: np.ndarray) -> list[bytes]:
+        """The FrameTransform and PoseInFrame messages of samples at log times ``ns`` with
+        orientations ``q`` (ENU/FLU, w first), alternating: both messages of a sample are
+        woven at once from the same pieces. Each ends in a newline, which JSON text holds
+        nowhere else: the lines are the messages."""
         cols = [rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)]
         cols += [rows(q[:, k]) for k in (1, 2, 3, 0)]
-        # both messages of a sample woven at once from the same pieces; each ends in a
-        # newline, which JSON text holds nowhere else: the lines are the messages
         parts: list = [self._pair[0]]
         for col, text in zip(cols + cols, self._pair[1:], strict=True):
             parts += [col, text]
-        pair = b"".join(weave(n, parts)).split(b"\n")  # tf, pose, tf, pose, ..., b""
-        out: list[bytes] = [b""] * (3 * n)
-        out[0::3], out[1::3], out[2::3] = pair[0:-1:2], pair[1::2], imu[:-1]
-        return out
-
-    @staticmethod
-    def _messages(n: int, texts: tuple[bytes, ...], cols: list[list[bytes]]) -> list[bytes]:
-        """The n messages woven from constant ``texts`` and the columns' pieces (each text
-        ends in a newline, which JSON text holds nowhere else: the lines are the messages)."""
-        parts: list = [texts[0]]
-        for col, text in zip(cols, texts[1:], strict=True):
-            parts += [col, text]
-        return b"".join(weave(n, parts)).split(b"\n")[:-1]
+        return b"".join(weave(len(ns), parts)).split(b"\n")[:-1]
 
     def _flush(self, ns: np.ndarray, messages: list[bytes], events: Events, final: bool) -> None:
         """Write what is settled of the held and the new messages; hold the rest.
@@ -401,15 +423,9 @@ class McapWriter(ChunkWriter):
             for piece in map(data.__getitem__, map(slice, a, b))
         ]  # fmt: skip
         if len(raw):
-            at = ns[raw]
             picked = pieces if len(raw) == len(ns) else [pieces[k] for k in raw.tolist()]
-            encode = functools.partial(binascii.b2a_base64, newline=False)
-            lengths = np.fromiter(map(len, picked), dtype=np.int64, count=len(picked))
-            cols = [
-                rows(at // 1_000_000_000), rows(at % 1_000_000_000),
-                _DIRECTION_TEXT[kinds[raw]].tolist(), rows(lengths), list(map(encode, picked)),
-            ]  # fmt: skip
-            messages[raw] = self._messages(len(raw), _RAW_TEXTS, cols)
+            lengths = np.concatenate([np.diff(b.bounds) for _, b in chunk.blocks])[raw]
+            messages[raw] = _raw_messages(ns[raw], kinds[raw], lengths, picked)
         for k in np.flatnonzero(kinds == KIND_CODES[NOTE]).tolist():
             message = {
                 "timestamp": _stamp(int(ns[k])),
@@ -420,6 +436,8 @@ class McapWriter(ChunkWriter):
                 "line": 0,
             }
             messages[k] = _dumps(message)
+        if (ns[1:] >= ns[:-1]).all():
+            return Events(ns, channels, messages.tolist())
         order = np.argsort(ns, kind="stable")
         return Events(ns[order], channels[order], messages[order].tolist())
 

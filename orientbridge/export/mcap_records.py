@@ -119,11 +119,11 @@ class McapFile:
         if not datas:
             return
         sequences = np.empty(len(datas), dtype=np.int64)
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            count = int(np.count_nonzero(mine))
-            sequences[mine] = np.arange(self.counts[cid], self.counts[cid] + count)
-            self.counts[cid] += count
+        mine = {}  # channel id -> its messages' indexes in the chunk
+        for cid in np.flatnonzero(np.bincount(channels)).tolist():
+            mine[cid] = at = np.flatnonzero(channels == cid)
+            sequences[at] = np.arange(self.counts[cid], self.counts[cid] + len(at))
+            self.counts[cid] += len(at)
         blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas, lengths)
         lo, hi = int(times.min()), int(times.max())
         packed = self._zstd.compress(blob)
@@ -134,10 +134,9 @@ class McapFile:
         self._emit(record)
         index_start = self.pos
         offsets = {}
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            entries = np.empty(int(np.count_nonzero(mine)), dtype=[("t", "<u8"), ("o", "<u8")])
-            entries["t"], entries["o"] = times[mine], starts[mine]
+        for cid, at in mine.items():
+            entries = np.empty(len(at), dtype=[("t", "<u8"), ("o", "<u8")])
+            entries["t"], entries["o"] = times[at], starts[at]
             raw = entries.tobytes()
             offsets[cid] = self.pos
             self._emit(_record(OP_MESSAGE_INDEX, struct.pack("<HI", cid, len(raw)) + raw))
