@@ -310,34 +310,36 @@ class McapWriter(ChunkWriter):
         # a few thousand samples at a time: three messages each, held as bytes until they
         # are written, would otherwise take memory after the chunk's size (small frames: 100 MB)
         ns = self.log.absolute_ns(chunk.t_ns.astype(np.int64))
+        batch = chunk.as_batch(self.log.protocol) if n else None
+        if batch is not None:
+            q = enu_flu_quats(batch.q, batch.frame, batch.body)
+        else:
+            q = np.array([enu_flu_quat(s) for s in chunk.samples or []], dtype=np.float64)
+        t = chunk.seconds()
         for a in range(0, max(n, 1), SAMPLES_AT_ONCE):
             b = min(a + SAMPLES_AT_ONCE, n)
-            part = chunk if n <= SAMPLES_AT_ONCE else chunk.rows(a, b)
             now, events = events, Events.none()
             if b < n:  # an event after this part's last sample goes with a later part
                 now, events = now.split(int(np.searchsorted(now.ns, ns[b - 1], side="right")))
-            self._flush(ns[a:b], self._sample_messages(part, ns[a:b]), now, final=False)
+            part = slice(a, b)
+            times = None if t is None else t[part]
+            if a == b:
+                imu = b""
+            elif batch is not None:
+                imu = jsonl_text(batch.take(part), times)
+            else:
+                samples = chunk.samples[part]
+                times = [None] * len(samples) if times is None else times.tolist()
+                imu = records_text([sample_record(*st) for st in zip(samples, times, strict=True)])
+            self._flush(ns[part], self._sample_messages(ns[part], q[part], imu), now, final=False)
         self.rows += n
 
-    def _sample_messages(self, chunk: Chunk, ns: np.ndarray) -> list[bytes]:
-        """The [tf, pose, imu] messages of each of the chunk's samples (log times ``ns``)."""
-        log = self.log
-        n = len(chunk)
-        if not n:
-            return []
-        batch = chunk.as_batch(log.protocol)
-        if batch is not None:
-            q = enu_flu_quats(batch.q, batch.frame, batch.body)
-            imu = jsonl_text(batch, chunk.seconds()).split(b"\n")
-        else:
-            samples = chunk.samples
-            q = np.array([enu_flu_quat(s) for s in samples], dtype=np.float64)
-            t = chunk.seconds()
-            times = [None] * n if t is None else t.tolist()
-            records = [sample_record(s, x) for s, x in zip(samples, times, strict=True)]
-            imu = records_text(records).split(b"\n")
+    def _sample_messages(self, ns: np.ndarray, q: np.ndarray, imu: bytes) -> list[bytes]:
+        """The [tf, pose, imu] messages of each sample, given the log times, orientations
+        (ENU/FLU, w first) and JSON Lines of the samples."""
+        n = len(ns)
         out: list[bytes] = [b""] * (3 * n)
-        out[2::3] = imu[:-1]
+        out[2::3] = imu.split(b"\n")[:-1]
         for a in range(0, n, TEXT_ROWS):
             pair = self._tf_pose(ns[a : a + TEXT_ROWS], q[a : a + TEXT_ROWS])
             b = min(n, a + TEXT_ROWS)
