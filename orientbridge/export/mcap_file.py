@@ -199,8 +199,9 @@ def enu_flu_quats(q: np.ndarray, frame, body) -> np.ndarray:
 CHUNK_BYTES = 1 << 20
 #: Samples made into messages at a time.
 SAMPLES_AT_ONCE = 8192
-#: Samples whose tf and pose texts are woven at once: the pieces of about a thousand stay in
-#: the CPU's caches while they are joined (8192 at once take ~1.8x as long).
+#: Samples whose texts are made at once: the pieces of about a thousand stay in the CPU's
+#: caches while they are joined and split (the tf/pose texts of 8192 at once take ~1.5x as
+#: long, and the JSON Lines split ~1.4x).
 TEXT_ROWS = 1024
 TOPICS = (TOPIC_TF, TOPIC_POSE, TOPIC_IMU, TOPIC_RAW, TOPIC_LOG)
 SCHEMAS = (FRAME_TRANSFORM_SCHEMA, POSE_IN_FRAME_SCHEMA, SAMPLE_SCHEMA, RAW_SCHEMA, LOG_SCHEMA)
@@ -315,35 +316,34 @@ class McapWriter(ChunkWriter):
             q = enu_flu_quats(batch.q, batch.frame, batch.body)
         else:
             q = np.array([enu_flu_quat(s) for s in chunk.samples or []], dtype=np.float64)
-        t = chunk.seconds()
         for a in range(0, max(n, 1), SAMPLES_AT_ONCE):
             b = min(a + SAMPLES_AT_ONCE, n)
             now, events = events, Events.none()
             if b < n:  # an event after this part's last sample goes with a later part
                 now, events = now.split(int(np.searchsorted(now.ns, ns[b - 1], side="right")))
-            part = slice(a, b)
+            self._flush(ns[a:b], self._sample_messages(chunk, batch, q, ns, a, b), now, False)
+        self.rows += n
+
+    def _sample_messages(self, chunk: Chunk, batch, q, ns, a: int, b: int) -> list[bytes]:
+        """The [tf, pose, imu] messages of samples ``a`` to ``b - 1`` of ``chunk`` (its batch
+        or None, orientations in ENU/FLU and log times), made `TEXT_ROWS` at a time."""
+        t = chunk.seconds()
+        out: list[bytes] = [b""] * (3 * (b - a))
+        for c in range(a, b, TEXT_ROWS):
+            part = slice(c, min(b, c + TEXT_ROWS))
             times = None if t is None else t[part]
-            if a == b:
-                imu = b""
-            elif batch is not None:
+            if batch is not None:
                 imu = jsonl_text(batch.take(part), times)
             else:
                 samples = chunk.samples[part]
                 times = [None] * len(samples) if times is None else times.tolist()
-                imu = records_text([sample_record(*st) for st in zip(samples, times, strict=True)])
-            self._flush(ns[part], self._sample_messages(ns[part], q[part], imu), now, final=False)
-        self.rows += n
-
-    def _sample_messages(self, ns: np.ndarray, q: np.ndarray, imu: bytes) -> list[bytes]:
-        """The [tf, pose, imu] messages of each sample, given the log times, orientations
-        (ENU/FLU, w first) and JSON Lines of the samples."""
-        n = len(ns)
-        out: list[bytes] = [b""] * (3 * n)
-        out[2::3] = imu.split(b"\n")[:-1]
-        for a in range(0, n, TEXT_ROWS):
-            pair = self._tf_pose(ns[a : a + TEXT_ROWS], q[a : a + TEXT_ROWS])
-            b = min(n, a + TEXT_ROWS)
-            out[3 * a : 3 * b : 3], out[3 * a + 1 : 3 * b : 3] = pair[0::2], pair[1::2]
+                pairs = zip(samples, times, strict=True)
+                imu = records_text([sample_record(s, x) for s, x in pairs])
+            pair = self._tf_pose(ns[part], q[part])
+            at = 3 * (c - a)
+            end = at + 3 * len(pair) // 2
+            out[at:end:3], out[at + 1 : end : 3] = pair[0::2], pair[1::2]
+            out[at + 2 : end : 3] = imu.split(b"\n")[:-1]
         return out
 
     def _tf_pose(self, ns: np.ndarray, q: np.ndarray) -> list[bytes]:
