@@ -16,6 +16,8 @@ import re
 
 import numpy as np
 
+from orientbridge.output import rowtext
+
 try:  # the fast path; the standard library gives the same bytes, slower
     import orjson
 except ImportError:  # pragma: no cover - exercised by the fallback test's monkeypatch
@@ -23,8 +25,6 @@ except ImportError:  # pragma: no cover - exercised by the fallback test's monke
 
 _STD = json.JSONEncoder(separators=(",", ":"), allow_nan=True).encode
 _NAN = re.compile(rb"-?Infinity|NaN")
-_BELOW_1E4 = re.compile(rb"0\.0000([1-9])([0-9]*)")
-_SEP = b"\x00"  # never in JSON text of numbers, nor in a protocol name we write this way
 
 
 def use_orjson() -> bool:
@@ -32,33 +32,7 @@ def use_orjson() -> bool:
     return orjson is not None
 
 
-def _fix(text: bytes) -> bytes:
-    """orjson's text of numbers as ``repr`` writes them: 1e-7 -> 1e-07, and 0.000025 (a number
-    in [1e-5, 1e-4)) -> 2.5e-05. Such numbers are rare: they are found with bytes.find (one
-    fast scan each) and only their neighbourhood is looked at."""
-    edits: list[tuple[int, int, bytes]] = []  # (start, end, replacement)
-    i = text.find(b"e-")
-    while i >= 0:
-        if i + 3 >= len(text) or not 0x30 <= text[i + 3] <= 0x39:
-            edits.append((i, i + 3, b"e-0" + text[i + 2 : i + 3]))
-        i = text.find(b"e-", i + 3)
-    i = text.find(b"0.0000")
-    while i >= 0:
-        match = _BELOW_1E4.match(text, i)
-        if match is not None and not (i and 0x30 <= text[i - 1] <= 0x39):
-            rest = match.group(2)
-            digits = match.group(1) + (b"." + rest if rest else b"") + b"e-05"
-            edits.append((i, match.end(), digits))
-        i = text.find(b"0.0000", i + 6)
-    if not edits:
-        return text
-    edits.sort()
-    out, last = [], 0
-    for start, end, new in edits:
-        out += (text[last:start], new)
-        last = end
-    out.append(text[last:])
-    return b"".join(out)
+_fix = rowtext.as_repr  # orjson's text of numbers as repr writes them
 
 
 def dump(values: np.ndarray) -> bytes:
@@ -127,14 +101,34 @@ def weave(n: int, parts: list) -> list[bytes]:
     return out
 
 
-def _merge(n: int, groups) -> bytes:
-    """The lines of row groups ((row indices, `weave` pieces), ...) joined in row order."""
+def _merge(n: int, groups) -> list:
+    """The lines of row groups ((row indices, pieces of text), ...) in row order, as pieces."""
     if len(groups) == 1:
-        return b"".join(groups[0][1])
+        return groups[0][1]
     out = np.empty(n, dtype=object)
     for index, pieces in groups:  # JSON text holds no raw newline: split at the line ends
         out[index] = b"".join(pieces).split(b"\n")[:-1]
-    return b"\n".join(out.tolist()) + b"\n"
+    return [b"\n".join(out.tolist()), b"\n"]
+
+
+def _jsonl_layout(head: bytes, q, times, fields) -> tuple | None:
+    """(glue, cells) of JSON Lines for `rowtext.lines`, or None when it cannot write them;
+    ``fields``: (text before, values, text after) of the optional fields present."""
+    glue, cells = [head], [rowtext.Cell(q)]
+    pending = b'],"t":'
+    if times is None:
+        pending += b"null"
+    else:
+        glue.append(pending)
+        cells.append(rowtext.Cell(times))
+        pending = b""
+    for before, values, after in fields:
+        glue.append(pending + before)
+        integer = values.dtype.kind in "iu"
+        cells.append(rowtext.Cell(values.astype(np.float64) if integer else values, integer))
+        pending = after
+    glue.append(pending + b"}\n")
+    return (glue, cells) if rowtext.fits(glue, cells) else None
 
 
 # ----------------------------------------------------------------------------- JSON Lines
@@ -163,14 +157,15 @@ TEXT_ROWS = 2048
 
 
 def _sliced(text_of, batch, *columns) -> bytes:
-    """``text_of(batch, *columns)`` computed `TEXT_ROWS` rows at a time, joined."""
+    """``text_of(batch, *columns)`` (pieces of text) computed `TEXT_ROWS` rows at a time,
+    joined once."""
     n = len(batch)
     if n <= TEXT_ROWS:
-        return text_of(batch, *columns)
+        return b"".join(text_of(batch, *columns))
     out = []
     for a in range(0, n, TEXT_ROWS):
         part = slice(a, a + TEXT_ROWS)
-        out.append(text_of(batch.take(part), *(c if c is None else c[part] for c in columns)))
+        out += text_of(batch.take(part), *(c if c is None else c[part] for c in columns))
     return b"".join(out)
 
 
@@ -182,7 +177,7 @@ def jsonl_text(batch, t: np.ndarray | None) -> bytes:
 def _jsonl_text(batch, t: np.ndarray | None) -> bytes:
     n = len(batch)
     if n == 0:
-        return b""
+        return []
     # (text before, values, present, text after) of the optional fields, in JSONL_KEYS order
     fields: list[tuple[bytes, np.ndarray, np.ndarray, bytes]] = []
     if batch.seq is not None:
@@ -227,6 +222,12 @@ def _jsonl_text(batch, t: np.ndarray | None) -> bytes:
         def pick(values, rows_at=rows_at):
             return values if rows_at is None else values[rows_at]
 
+        layout = _jsonl_layout(head, pick(batch.q), None if times is None else pick(times),
+                               [(f[0], pick(f[1]), f[3]) for f, on in
+                                zip(fields, pattern.tolist(), strict=True) if on])  # fmt: skip
+        if layout is not None:
+            groups.append((rows_at, rowtext.line_pieces(*layout, False, orjson is not None)))
+            continue
         parts = _parts()
         _const(parts, head)
         _column(parts, rows(pick(batch.q)))
@@ -258,7 +259,7 @@ def csv_text(batch, t: np.ndarray | None, euler_deg: np.ndarray, margin_deg: np.
 def _csv_text(batch, t, euler_deg, margin_deg) -> bytes:
     n = len(batch)
     if n == 0:
-        return b""
+        return []
 
     def vec(value):
         """A vector column; one whose first component is NaN is absent: all its cells empty."""
@@ -284,6 +285,10 @@ def _csv_text(batch, t, euler_deg, margin_deg) -> bytes:
         ("f", vec(batch.accel), 3), ("f", vec(batch.gyro), 3), ("f", vec(batch.mag), 3),
         ("f", batch.temp_c, 1), ("i", batch.status, 1), ("s", batch.protocol.encode(), 1),
     ]  # fmt: skip
+    if isinstance(euler_seq, bytes):  # the same text cells in every row
+        layout = _csv_layout(cells)
+        if layout is not None:
+            return rowtext.line_pieces(*layout, True, orjson is not None)
     segments: list = []  # bytes (constant cells) or a column of pieces, comma-separated
     run: list[np.ndarray] = []  # adjacent present float cells, written in one call
     for kind, values, count in cells:
@@ -309,7 +314,33 @@ def _csv_text(batch, t, euler_deg, margin_deg) -> bytes:
         else:
             _column(parts, segment)
     _const(parts, b"\n")
-    return b"".join(weave(n, parts))
+    return weave(n, parts)
+
+
+def _csv_layout(cells) -> tuple | None:
+    """(glue, cells) of CSV rows for `rowtext.lines` from `_csv_text`'s cells (text cells
+    the same in every row), or None when it cannot write them. Columns with no value in any
+    row are empty text: they cost nothing."""
+    glue: list[bytes] = []
+    out: list = []
+    pending = b""
+    for k, (kind, values, count) in enumerate(cells):
+        sep = b"," if k else b""
+        if kind == "s" or values is None:
+            text = values if kind == "s" else b""
+            pending += sep + (b"," * (count - 1) if values is None else text)
+            continue
+        if kind == "i":
+            values = np.where(values == -1, np.nan, values)
+        values = np.asarray(values, dtype=np.float64)
+        if np.isnan(values).all():
+            pending += sep + b"," * (count - 1)
+            continue
+        glue.append(pending + sep)
+        out.append(rowtext.Cell(values, kind == "i"))
+        pending = b""
+    glue.append(pending + b"\n")
+    return (glue, out) if rowtext.fits(glue, out) else None
 
 
 def _ints(values: np.ndarray | None, n: int) -> list[bytes]:
