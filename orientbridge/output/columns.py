@@ -1,12 +1,14 @@
-"""JSON Lines and CSV text of a whole `SampleBatch` at once, column by column.
+"""JSON Lines and CSV text of a whole `SampleBatch` at once, a few thousand rows at a time.
 
-Each column is turned into text in one call (orjson when it is installed, the fast path of the
-``fast`` extra; else the standard library), then split into one piece per sample, and the
-lines are joined from the pieces. The text is byte for byte what `sample_record` + the
-standard library's JSON encoder (JSONL) and `csv_row` + the csv module (CSV) write for the
-same samples: floats are written as Python's ``repr`` writes them (orjson's few differences,
-the exponent forms of numbers below 1e-4, are rewritten), values that are not finite become
-``null`` (JSONL) or empty cells (CSV), absent values are left out (JSONL) or empty (CSV).
+The rows are laid out for `orientbridge.output.rowtext`: the numbers of a block of rows are
+written by one call (orjson when it is installed, else the standard library) and the keys,
+brackets and text cells put in place around them. Layouts it cannot write (a text cell that
+differs from row to row, a sequence number beyond 1e15) are written column by column instead
+(`rows` + `weave`). The text is byte for byte what `sample_record` + the standard library's
+JSON encoder (JSONL) and `csv_row` + the csv module (CSV) write for the same samples: floats
+are written as Python's ``repr`` writes them (orjson's few differences, the exponent forms
+of numbers below 1e-4, are rewritten), values that are not finite become ``null`` (JSONL) or
+empty cells (CSV), absent values are left out (JSONL) or empty (CSV).
 """
 
 from __future__ import annotations
@@ -128,7 +130,7 @@ def _jsonl_layout(head: bytes, q, times, fields) -> tuple | None:
         cells.append(rowtext.Cell(values.astype(np.float64) if integer else values, integer))
         pending = after
     glue.append(pending + b"}\n")
-    return (glue, cells) if rowtext.fits(glue, cells) else None
+    return (glue, cells) if rowtext.fits(glue, cells, False) else None
 
 
 # ----------------------------------------------------------------------------- JSON Lines
@@ -340,7 +342,7 @@ def _csv_layout(cells) -> tuple | None:
         out.append(rowtext.Cell(values, kind == "i"))
         pending = b""
     glue.append(pending + b"\n")
-    return (glue, out) if rowtext.fits(glue, out) else None
+    return (glue, out) if rowtext.fits(glue, out, True) else None
 
 
 def _ints(values: np.ndarray | None, n: int) -> list[bytes]:

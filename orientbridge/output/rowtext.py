@@ -98,19 +98,23 @@ class Cell:
         return 1 if self.values.ndim == 1 else self.values.shape[1]
 
 
-def fits(glue: list[bytes], cells: list[Cell]) -> bool:
-    """True when `lines` can write this layout: its glue holds no NUL and no newline
-    but at the end of the line, which it must be; integer cells are in range."""
+def fits(glue: list[bytes], cells: list[Cell], empty_nan: bool) -> bool:
+    """True when `lines` can write this layout: its glue holds no NUL and no newline but at
+    the end of the line, which it must be; integer cells hold whole numbers below
+    `INT_LIMIT`, and NaN only where not-finite values are empty (``empty_nan``)."""
     if not glue[-1].endswith(b"\n") or len(glue) != len(cells) + 1 or not cells:
         return False
     text = b"".join(glue)
     if b"\x00" in text or text.count(b"\n") != 1:
         return False
     for cell in cells:
-        if cell.integer:
-            with np.errstate(invalid="ignore"):
-                if cell.values.ndim != 1 or np.nanmax(np.abs(cell.values), initial=0) >= INT_LIMIT:
-                    return False
+        if not cell.integer:
+            continue
+        if cell.values.ndim != 1:
+            return False
+        values = cell.values[~np.isnan(cell.values)] if empty_nan else cell.values
+        if not (np.abs(values) < INT_LIMIT).all() or (values != np.round(values)).any():
+            return False
     return True
 
 
