@@ -32,14 +32,57 @@ DROPOUT_COLOR = "#d9d9d9"
 MAX_SHADED = 100
 #: legends right of the panels, off the data
 LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.005, 1.0), "fontsize": 9, "borderaxespad": 0}
+#: Vertices Agg strokes at a time when drawing an envelope: a zigzag crossing the panel in
+#: every pixel column, stroked whole, takes ~40 MB of coverage cells (more as a longer log
+#: fills the columns); in pieces, a few MB, and the joints differ by a few hundred pixels.
+ENVELOPE_CHUNK = 1000
 
 
-def _pyplot():
-    matplotlib = require("matplotlib", "plot", "orientbridge plot")
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
+def _figure(**kw):
+    """A matplotlib figure on an Agg canvas (no pyplot: no global figure list, no GUI)."""
+    require("matplotlib", "plot", "orientbridge plot")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    return plt
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _vlines(ax, xs, label: str | None = None, **style) -> None:
+    """Vertical lines across ``ax`` at data ``xs``, as one collection: a long log has a mark
+    in almost every pixel column, and an artist each (as ``axvline`` makes) costs ~10 KB and
+    its own draw call. ``label``: the legend's entry, a line of that style."""
+    from matplotlib.collections import LineCollection
+
+    if not len(xs):
+        return
+    xs = np.asarray(xs, dtype=float)
+    segments = np.zeros((len(xs), 2, 2))
+    segments[:, :, 0] = xs[:, None]
+    segments[:, 1, 1] = 1.0
+    lines = LineCollection(segments, transform=ax.get_xaxis_transform(), **style)
+    ax.add_collection(lines, autolim=False)
+    ax.update_datalim(np.column_stack((xs, np.zeros(len(xs)))), updatey=False)
+    if label:  # a collection's legend entry is drawn as a dashed line: ends cut square
+        ax.plot([], [], label=label, **style)
+
+
+def _vspans(ax, spans, **style) -> None:
+    """Shaded spans (start, end) across ``ax``, as one collection (see `_vlines`)."""
+    from matplotlib.collections import PolyCollection
+
+    if not len(spans):
+        return
+    spans = np.asarray(spans, dtype=float)
+    a, b = spans[:, 0], spans[:, 1]
+    zero, one = np.zeros_like(a), np.ones_like(a)
+    corners = np.stack([np.column_stack(xy) for xy in ((a, zero), (a, one), (b, one), (b, zero))])
+    verts = corners.transpose(1, 0, 2)  # (span, corner, xy)
+    ax.add_collection(
+        PolyCollection(verts, transform=ax.get_xaxis_transform(), **style), autolim=False
+    )
+    ax.update_datalim(np.column_stack((spans.ravel(), np.zeros(spans.size))), updatey=False)
 
 
 @dataclass
@@ -65,12 +108,10 @@ def plot_log(
 
     Returns what was drawn: sample count, dropouts, lock spans, error events.
     """
-    plt = _pyplot()
+    fig = _figure(figsize=(13, 8.5), layout="constrained")
     euler_seq, lock_band_deg = summary.euler_seq, summary.lock_band_deg
     raw = summary.raw
-    fig, (ax_q, ax_e, ax_dt) = plt.subplots(
-        3, 1, figsize=(13, 8.5), sharex=True, height_ratios=(1.0, 1.2, 0.8), layout="constrained"
-    )
+    ax_q, ax_e, ax_dt = fig.subplots(3, 1, sharex=True, height_ratios=(1.0, 1.2, 0.8))
     name = title or info.name
     s = info.stats
     fig.suptitle(f"{name}  —  protocol {info.protocol}", fontsize=13, fontweight="bold")
@@ -104,11 +145,9 @@ def plot_log(
     )
 
     lock = summary.lock_spans
-    for a, b in _merged(lock, _pixel(summary)):
-        if b - a < 1e-9:
-            ax_e.axvline(a, color=LOCK_COLOR, lw=2, zorder=0)
-        else:
-            ax_e.axvspan(a, b, color=LOCK_COLOR, zorder=0, lw=0)
+    merged = _merged(lock, _pixel(summary))
+    _vlines(ax_e, [a for a, b in merged if b - a < 1e-9], color=LOCK_COLOR, lw=2, zorder=0)
+    _vspans(ax_e, [(a, b) for a, b in merged if b - a >= 1e-9], color=LOCK_COLOR, zorder=0, lw=0)
     labels = _euler_labels(euler_seq)
     if raw is not None:
         for k in range(3):
@@ -153,7 +192,9 @@ def plot_log(
             )
         if median > 0 and top > 5 * median:
             ax_dt.set_yscale("log")  # dropouts far above, the regular beat still readable
-            ax_dt.yaxis.set_major_formatter(plt.FuncFormatter(lambda v, _: f"{v:g}"))
+            from matplotlib.ticker import FuncFormatter
+
+            ax_dt.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         else:
             ax_dt.set_ylim(0, max(top * 1.25, 1e-3))
     errors = summary.errors
@@ -168,8 +209,7 @@ def plot_log(
         (skipped, {"color": "#ff7f0e", "ls": ":", "alpha": 0.8}, f"skipped bytes ({n_skipped} B)"),
         (bad, {"color": "#d62728", "ls": "-", "alpha": 0.7}, f"checksum errors ({n_bad})"),
     ):
-        for i, x_at in enumerate(times):
-            ax_dt.axvline(x_at, lw=0.9, label=label if i == 0 else None, **style)
+        _vlines(ax_dt, times, lw=0.9, label=label, zorder=2, **style)
     ax_dt.set_ylabel("interval (ms)")
     if ax_dt.get_legend_handles_labels()[0]:  # an empty range has nothing to label
         ax_dt.legend(**LEGEND)
@@ -182,8 +222,10 @@ def plot_log(
         ax.grid(True, alpha=0.3)
     if summary.count > 1:
         ax_dt.set_xlim(summary.first_t, summary.last_t)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    from matplotlib import rc_context
+
+    with rc_context({"agg.path.chunksize": ENVELOPE_CHUNK if raw is None else 0}):
+        fig.savefig(out, dpi=110)
     return {
         "samples": summary.count,
         "dropouts": drops,

@@ -80,3 +80,26 @@ def test_a_long_plot_is_drawn_and_says_so(long_log, tmp_path, monkeypatch):
     drawn = plot_file(long_log, out, "xsens")
     assert drawn["envelope"] and drawn["samples"] > 5000 and len(drawn["dropouts"]) == 3
     assert out.stat().st_size > 50_000
+
+
+def test_the_marks_are_an_artist_per_kind_whatever_their_number(long_log, tmp_path, monkeypatch):
+    """Lock spans and error marks are drawn as one collection each: an artist per mark grew
+    the plot's memory with the log (a long log has one in almost every pixel column)."""
+    pytest.importorskip("matplotlib", reason="the plot extra (matplotlib) is not installed")
+    from orientbridge.plot import figure, plot_file
+
+    made = []
+    real = figure._figure
+    monkeypatch.setattr(figure, "_figure", lambda **kw: made.append(real(**kw)) or made[-1])
+    monkeypatch.setattr(summary_mod, "RAW_LIMIT", 500)
+    drawn = plot_file(long_log, tmp_path / "long.png", "xsens")
+    marks = len(drawn["lock_spans"]) + len(drawn["errors"])
+    assert marks > 30
+    _, ax_e, ax_dt = made[0].axes
+    for ax in (ax_e, ax_dt):  # curves, legend entries, the 3 dropouts' shading, 1 per kind
+        assert len(ax.lines) + len(ax.collections) + len(ax.patches) <= 10
+    labels = ax_dt.get_legend_handles_labels()[1]
+    assert "checksum errors (1)" in labels and any(s.startswith("skipped bytes") for s in labels)
+    # the marks are all there, in the collections
+    assert sum(len(c.get_paths()) for c in ax_e.collections) >= 10  # lock spans
+    assert sum(len(c.get_paths()) for c in ax_dt.collections) > 20  # error marks
