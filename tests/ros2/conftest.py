@@ -1,7 +1,8 @@
 """ROS 2 tests stay on this machine: every participant (here and in the subprocesses, which
 inherit the environment) runs in ROS 2's LOCALHOST discovery range, which orientbridge maps to
 the loopback interface only, multicast off, unicast discovery to 127.0.0.1; each test gets a
-domain id of its own, so concurrent runs on one machine do not hear each other."""
+domain id of its own, so concurrent runs on one machine do not hear each other (under
+pytest-xdist each worker draws from its own residue class of ids: two workers never share one)."""
 
 import json
 import os
@@ -26,9 +27,16 @@ def localhost_only(monkeypatch):
     for name in ("CYCLONEDDS_URI", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    domain = random.SystemRandom().randrange(1, 233)
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain := _random_domain()))
     return domain
+
+
+def _random_domain() -> int:
+    """A random domain id in 1..232; under pytest-xdist worker K of N, one that is K modulo N."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+    ids = [d for d in range(1, 233) if workers > 232 or d % workers == worker % workers]
+    return random.SystemRandom().choice(ids)
 
 
 def needs_dds():
