@@ -3,9 +3,11 @@
 Generates logs of simulated devices at 400 Hz (default 1 h; seeded, written in a temporary
 folder and removed afterwards): raw captures (.bin) and .oblog recordings of xsens, witmotion,
 bno08x-rvc and mpu6050-dmp, and .oblog recordings of the protocols without a batch decoder
-(shorter, default 10 min). Runs each command as its own process and prints its CPU time
-(user + system: steadier than wall time on a shared machine; wall time beside it), samples
-per CPU second, the ratio to two anchors measured in the same run on the same log
+(shorter, default 10 min; a BNO055 streams nothing: its log is the driver's poll/answer
+conversation at the chip's 100 Hz fusion rate). Runs each command as its own process and
+prints its CPU time (user + system: steadier than wall time on a shared machine; wall time
+beside it), samples per CPU second, the ratio to two anchors measured in the same run on the
+same log
 (``cat LOG > /dev/null``, and the protocol's batch decoder alone over the log's received
 bytes, both CPU time), and the process's peak RSS. With ``--long-minutes`` (default 180) the
 same commands run on a 3 h log of some protocols, and the RSS growth from the short to the
@@ -268,7 +270,8 @@ def main() -> None:
                 n = write_synth_log(path, protocol, minutes * 60, RATE, garbage=0.001)
                 cmds = [c for c in commands if c != "plot 10 s" or minutes >= 31]
                 rows = bench_log(path, protocol, n, cmds, tmp / "out")
-                print_rows(f"{protocol} {kind} {minutes:g} min", path, n, rows)
+                rate = f" polled at {n / (minutes * 60):g} Hz" if protocol == "bno055" else ""
+                print_rows(f"{protocol} {kind} {minutes:g} min{rate}", path, n, rows)
                 short_rss.update({(protocol, kind, r[0]): r[3] for r in rows})
                 path.unlink()
         long_protocols = [p for p in args.long_protocols.split(",") if p in protocols]

@@ -132,6 +132,11 @@ class Bno055Driver:
         """True once the chip is set up and being polled."""
         return self._step >= len(self._steps)
 
+    @property
+    def next_poll_ns(self) -> int | None:
+        """When the next poll is due (the clock of `poll`), None before the first."""
+        return self._next_ns
+
     def _send(self, request: bytes, now_ns: int) -> None:
         self.port.write(request)
         self.parser.feed_tx(request, now_ns)
