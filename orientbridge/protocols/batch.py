@@ -285,6 +285,31 @@ def prefix_sums(arr: np.ndarray) -> np.ndarray:
     return out
 
 
+def window_sums(arr: np.ndarray, width: int) -> np.ndarray:
+    """S (uint8) with S[i] = sum(arr[i:i + width]) mod 256, for i in 0 .. len(arr) - width.
+
+    Sums of 2, 4, 8, ... bytes are built from each other by doubling (one wrapping uint8 add
+    over the array each) and the powers of two in ``width`` added up: a few SIMD passes where
+    a running sum (`prefix_sums`) goes byte by byte.
+    """
+    n = len(arr)
+    m = n - width + 1
+    if width < 1 or m <= 0:
+        return np.zeros(max(m, 0), dtype=np.uint8)
+    total = None
+    level, size, shift = arr, 1, 0  # level[i] = sum(arr[i:i + size])
+    while size <= width:
+        if width & size:
+            piece = level[shift : shift + m]
+            total = piece.copy() if total is None else np.add(total, piece, out=total)
+            shift += size
+        if size * 2 > width:
+            break
+        level = level[:-size] + level[size:]
+        size *= 2
+    return total
+
+
 def segment_sums(arr: np.ndarray, starts: np.ndarray, stops: np.ndarray) -> np.ndarray:
     """sum(arr[a:b]) mod 256 (uint8) for each pair of ``starts``/``stops`` (a < b <= len(arr)).
 
@@ -332,10 +357,14 @@ def select_frames(n, cand, ends, valid, waiting) -> Selection:
         unsafe = np.flatnonzero(~safe)
         if unsafe.size:
             accepted[unsafe] = False
-            safe_prefix = np.maximum.accumulate(np.where(safe, vend, -1))
+            if running is vend:  # ends increase: the furthest-reaching safe frame before an
+                safe_at = np.flatnonzero(safe)  # unsafe one is the last safe one
+                before = vend[safe_at[np.searchsorted(safe_at, unsafe) - 1]]
+            else:
+                before = np.maximum.accumulate(np.where(safe, vend, -1))[unsafe - 1]
             last_end = -1
-            for i in unsafe.tolist():
-                bound = max(int(safe_prefix[i - 1]), last_end)
+            for i, reach in zip(unsafe.tolist(), before.tolist(), strict=True):
+                bound = max(reach, last_end)
                 if vpos[i] >= bound:
                     accepted[i] = True
                     last_end = int(vend[i])
@@ -346,8 +375,8 @@ def select_frames(n, cand, ends, valid, waiting) -> Selection:
         uncovered = waiting[~_covered(waiting, starts, stops)]
         if uncovered.size:
             stall = int(uncovered[0])
-            keep = starts < stall
-            starts, stops = starts[keep], stops[keep]
+            keep = int(np.searchsorted(starts, stall))  # starts are sorted
+            starts, stops = starts[:keep], stops[:keep]
     bad, bad_end = cand[~valid], ends[~valid]
     early = bad < stall
     counted = ~_covered(bad[early], starts, stops)

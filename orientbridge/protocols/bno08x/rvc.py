@@ -96,10 +96,10 @@ class Bno08xRvcParser(ScanningParser):
     def find_frames(arr: np.ndarray) -> batch.Selection:
         """The frames the streaming scan accepts in ``arr`` (vectorised)."""
         n = len(arr)
-        sums = batch.prefix_sums(arr)
         heads = batch.pair_positions(arr, 0xAA, 0xAA)
         complete = heads[heads + FRAME_LEN <= n]
-        valid = (sums[complete + 18] - sums[complete + 2]) == arr[complete + 18]
+        sums = batch.window_sums(arr, 16)  # the 16 bytes after the header
+        valid = sums[complete + 2] == arr[complete + 18]
         waiting = heads[heads + FRAME_LEN > n]
         if n and arr[n - 1] == 0xAA:
             waiting = np.append(waiting, n - 1)

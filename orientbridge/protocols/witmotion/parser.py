@@ -176,14 +176,13 @@ class WitMotionParser(ScanningParser):
     def find_frames(arr: np.ndarray) -> batch.Selection:
         """The packets the streaming scan accepts in ``arr`` (vectorised)."""
         n = len(arr)
-        sums = batch.prefix_sums(arr)
         heads = batch.pair_positions(arr, HEADER)
         kind_ok = np.zeros(len(heads), dtype=bool)
         has_kind = heads + 1 < n
         kinds = arr[heads[has_kind] + 1]
         kind_ok[has_kind] = (kinds >= 0x50) & (kinds <= 0x5F)
         complete = heads[kind_ok & (heads + FRAME_LEN <= n)]
-        valid = (sums[complete + 10] - sums[complete]) == arr[complete + 10]
+        valid = batch.window_sums(arr, 10)[complete] == arr[complete + 10]
         waiting = heads[(heads + FRAME_LEN > n) & (kind_ok | ~has_kind)]
         return batch.select_frames(n, complete, complete + FRAME_LEN, valid, waiting)
 
@@ -230,15 +229,19 @@ class WitMotionParser(ScanningParser):
             "temp_c": (ACCEL, lambda r: words[r, 3] * TEMP_SCALE),
         }
         carried, last = {}, {}
+        latest_rows = {}  # per packet kind: the row of the latest such packet before each sample
+        rows = np.arange(len(kind))
         for key, (code, values) in sources.items():
-            rows_of_kind = np.flatnonzero(kind == code)
-            src = np.searchsorted(rows_of_kind, picks, side="right") - 1
+            if code not in latest_rows:
+                latest = np.maximum.accumulate(np.where(kind == code, rows, -1))
+                latest_rows[code] = (latest[picks], int(latest[-1]) if len(latest) else -1)
+            src, final = latest_rows[code]
             have = src >= 0
-            got = values(rows_of_kind[src[have]])
+            got = values(src[have])
             col = np.full((len(picks), *got.shape[1:]), np.nan)
             col[have] = got
             carried[key] = col
-            last[key] = values(rows_of_kind[-1:])[0] if len(rows_of_kind) else None
+            last[key] = values(np.array([final]))[0] if final >= 0 else None
         return sel.starts[picks], q, norm, euler[ok], carried, last, (unknown, bad)
 
     def _scan_array(self, data, arr, t_ns, out):

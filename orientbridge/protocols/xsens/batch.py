@@ -117,7 +117,10 @@ def _layout(payload: bytes):
 
 def _floats(cols, data_id, size, count):
     """The floating values of one item, (N, count) float64, from ``cols`` (N, size) uint8 (a
-    view into the frames' rows)."""
+    view into the frames' rows).
+
+    Each component is converted from a 1-D view across the frames (numpy's loops then run
+    over the frames, not over the few components of one frame)."""
     if count == 0 or size % count:
         return None
     width = size // count
@@ -126,7 +129,9 @@ def _floats(cols, data_id, size, count):
             kind = ">i4"
         else:
             kind = ">f4" if width == 4 else ">f8"
-        values = cols.view(kind).astype(np.float64)  # a view: the last axis is contiguous
+        values = np.empty((len(cols), count))
+        for k in range(count):
+            values[:, k] = cols[:, k * width : (k + 1) * width].view(kind)[:, 0]
         if kind == ">i4":
             values /= 1048576.0
         return values
@@ -142,9 +147,8 @@ def _floats(cols, data_id, size, count):
 def _uints(block, off, size):
     if not 1 <= size <= 8:
         return None
-    if size in (1, 2, 4, 8):
-        cols = np.ascontiguousarray(block[:, off : off + size])
-        return cols.view(f">u{size}")[:, 0].astype(np.int64)
+    if size in (1, 2, 4, 8):  # a 1-D view across the frames
+        return block[:, off : off + size].view(f">u{size}")[:, 0].astype(np.int64)
     value = np.zeros(len(block), dtype=np.uint64)
     for k in range(size):
         value = value << np.uint64(8) | block[:, off + k].astype(np.uint64)
@@ -162,9 +166,9 @@ def _columns(parser, arr, starts, length):
     if QUATERNION not in bases and EULER_ANGLES not in bases:
         return None  # e.g. rotation-matrix-only outputs: decoded frame by frame
     block = batch.rows(arr, starts + 4, length)  # the DATA of each frame
-    first = block[0]
-    for _, off, _ in items:  # every frame has the first one's item headers
-        if not (block[:, off - 3 : off] == first[off - 3 : off]).all():
+    for data_id, off, size in items:  # every frame has the first one's item headers
+        ids = block[:, off - 3 : off - 1].view(">u2")[:, 0]  # 1-D views across the frames
+        if not ((ids == data_id).all() and (block[:, off - 1] == size).all()):
             return None
     decoded = {}
     for base, (data_id, off, size) in bases.items():
