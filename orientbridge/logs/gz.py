@@ -17,7 +17,7 @@ import os
 import zlib
 from collections.abc import Iterator
 
-from orientbridge.logs.base import RX, LogDamage, Record
+from orientbridge.logs.base import RX, LogDamage, LogReader, Record
 from orientbridge.logs.oblog import MAGIC, OblogReader
 from orientbridge.logs.raw import CHUNK, RawReader
 
@@ -177,6 +177,9 @@ class GzipRawReader(RawReader):
 
     def _measure(self) -> int:
         return self._size
+
+    #: records as the decompression hands them over (its reads may come short)
+    blocks = LogReader.blocks
 
     def __iter__(self) -> Iterator[Record]:
         self.offset = self.start

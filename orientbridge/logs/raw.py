@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 
-from orientbridge.logs.base import RX, LogHeader, LogReader, LogWriter, Record
+import numpy as np
+
+from orientbridge.logs.base import RX, LogHeader, LogReader, LogWriter, Record, RecordBlock
 
 #: Bytes per record when a raw capture is read (the size of one port read, roughly).
 CHUNK = 4096
@@ -35,6 +37,19 @@ class RawReader(LogReader):
             while block := f.read(self.chunk):
                 self.offset += len(block)
                 yield Record(None, RX, block)
+
+    def blocks(self, size: int = 16, max_bytes: int = 0) -> Iterator[RecordBlock]:
+        """The records (of `chunk` bytes, as iterating gives them) in `RecordBlock` s of
+        ``size`` records, each read from the file at once."""
+        self.offset = self.start
+        step = self.chunk
+        with open(self.path, "rb") as f:
+            f.seek(self.start)
+            while data := f.read(step * max(size, 1)):
+                self.offset += len(data)
+                bounds = np.minimum(np.arange(0, len(data) + step, step), len(data))
+                kinds = np.zeros(len(bounds) - 1, dtype=np.uint8)
+                yield RecordBlock(data, bounds.astype(np.int64), kinds, None)
 
 
 class RawWriter(LogWriter):
