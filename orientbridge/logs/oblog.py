@@ -389,8 +389,8 @@ def _valid_run(buf: bytes, pos: int) -> tuple[RecordBlock | None, int]:
     the first record that is cut by the end of ``buf`` or fails a check."""
     arr = np.frombuffer(buf, dtype=np.uint8)
     n = len(arr)
-    cand = np.flatnonzero((arr[pos:-1] == 0xB0) & (arr[pos + 1 :] == 0x1B)) + pos
-    cand = cand[cand + _REC.size + 4 <= n]
+    cand = np.flatnonzero(arr[pos : n - _REC.size - 3] == 0xB0) + pos  # room for a record
+    cand = cand[arr[cand + 1] == 0x1B]
     if not len(cand) or cand[0] != pos:
         return None, pos
     heads = np.lib.stride_tricks.sliding_window_view(arr, _REC.size)[cand]
