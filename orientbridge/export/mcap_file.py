@@ -17,9 +17,11 @@ Foxglove recognises its schemas by exact name only; the field layout follows the
 foxglove schemas (timestamp {sec, nsec}, Vector3 {x, y, z}, Quaternion {x, y, z, w}).
 
 The file is written record by record as the MCAP specification lays it out (header, schemas
-and channels once, then per chunk of the log one zstd-compressed MCAP chunk with its message
-indexes, then metadata, the summary and the footer): the messages of a chunk are built from
-its arrays at once, so memory stays bounded and no per-message call is made.
+and channels once, then zstd-compressed MCAP chunks of about `CHUNK_BYTES` of messages, each
+with its message indexes, then metadata, the summary and the footer): the messages of a
+chunk of the log are built from its arrays a slice at a time (`TEXT_ROWS` samples: their
+texts are woven from constant text and column pieces, no per-message call is made) and put
+in order by their positions, so memory stays bounded.
 """
 
 from __future__ import annotations
