@@ -72,7 +72,8 @@ class ParquetWriter(ChunkWriter):
         # dictionary pages for the texts only: tried on every float column (pyarrow's
         # default), they cost 60 % of the writing time and make the file larger. The floats
         # are stored byte-stream-split (their bytes regrouped by significance before zstd:
-        # a 10 min log's file 18 % smaller, written in half the time)
+        # a 10 min log's file 18 % smaller, written ~40 % faster; floats only: readers
+        # such as DuckDB refuse the encoding on integers)
         floats = [f.name for f in self.schema if f.type == self.pa.float64()]
         return self._pq.ParquetWriter(
             self._out, self.schema, compression="zstd", compression_level=1,
