@@ -484,11 +484,11 @@ def _crc_prefix(buf: bytes, arr: np.ndarray, starts: np.ndarray, stops: np.ndarr
 def _valid_run_crc(sizes: np.ndarray) -> int:
     """The CRC-32 of back-to-back valid records of ``sizes`` bytes each (framing included)."""
     template = np.zeros(int(sizes.sum()), dtype=np.uint8)
-    if (sizes == sizes[0]).all():
-        crcs = np.uint32(_zeros_crc(int(sizes[0]) - 4))
-    else:
-        unique, inverse = np.unique(sizes, return_inverse=True)
-        crcs = np.array([_zeros_crc(int(s) - 4) for s in unique.tolist()], np.uint32)[inverse]
+    crcs = np.full(len(sizes), _zeros_crc(int(sizes[0]) - 4), dtype=np.uint32)
+    odd = np.flatnonzero(sizes != sizes[0])  # records of another size than the first's
+    if len(odd):
+        unique, inverse = np.unique(sizes[odd], return_inverse=True)
+        crcs[odd] = np.array([_zeros_crc(int(s) - 4) for s in unique.tolist()], np.uint32)[inverse]
     tails = np.cumsum(sizes) - 4
     for b in range(4):  # each record's stored CRC, little-endian, in its last 4 bytes
         template[tails + b] = (crcs >> np.uint32(8 * b)).astype(np.uint8)
