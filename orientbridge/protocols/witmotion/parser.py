@@ -196,7 +196,7 @@ class WitMotionParser(ScanningParser):
         """
         block = batch.rows(arr, sel.starts, FRAME_LEN)
         kind = block[:, 1]
-        words = batch.field_view(block, 2, "<i2", 4)
+        words = block[:, 2:10].view("<i2")  # (N, 4), a view: rows are picked from it below
         unknown = int(np.count_nonzero(~_KNOWN[kind]))
 
         picks = np.flatnonzero(_SAMPLE_KINDS[kind])
