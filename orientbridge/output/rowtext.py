@@ -137,13 +137,14 @@ def line_pieces(glue: list[bytes], cells: list[Cell], empty_nan: bool, fast=True
             data[:, at] = cell.values
         else:
             data[:, at : at + cell.width] = cell.values
-    data[:, layout.sentinels] = np.nan
+    for a, b in layout.sentinel_runs:
+        data[:, a:b] = np.nan
     if not fast or orjson is None:
         return layout.pieces(data, std_dumps, empty_nan)
-    with np.errstate(invalid="ignore"):
-        small = np.abs(data) < 1e-4
-        small &= data != 0
-    dirty = np.flatnonzero(small.any(axis=1))
+    with np.errstate(invalid="ignore"):  # numbers in (0, 1e-4): few rows, then not zero
+        dirty = np.flatnonzero((np.abs(data) < 1e-4).any(axis=1))
+        if len(dirty):
+            dirty = dirty[((data[dirty] != 0) & (np.abs(data[dirty]) < 1e-4)).any(axis=1)]
     if not len(dirty):
         return layout.pieces(data, orjson_dumps, empty_nan)
     if len(dirty) > n // 8:  # many: the whole text rewritten
@@ -196,6 +197,8 @@ class _Layout:
                 col += cells[j].width
         self.columns = col
         self.sentinels = np.array(sentinels, dtype=np.intp)
+        runs = zip(self.first_null, count, strict=True)
+        self.sentinel_runs = [(at, at + c) for at, c in runs if c]
 
     def pieces(self, data: np.ndarray, dumps, empty_nan: bool, redo=_NONE) -> list[bytes]:
         """The lines of ``data`` (the matrix, sentinels set), written by ``dumps``, without
