@@ -1,7 +1,14 @@
 """MCAP files written record by record, as the MCAP specification lays them out: magic,
 header, schemas and channels, then chunks (zstd-compressed, each with its message indexes),
 metadata, the summary (schemas, channels, statistics, chunk and metadata indexes, summary
-offsets) and the footer. The caller hands over each chunk's messages already encoded."""
+offsets) and the footer. The caller hands over each chunk's messages already encoded.
+
+Chunks are compressed with zstd at a fast ("negative") level: on 1 KB of JSON per IMU sample
+the compressor is the largest single cost of an export, and level -3 runs at ~1.7x the speed
+of level 1 for files ~1.5x larger (ratio ~3 instead of ~4.5 on xsens logs). Each chunk's
+zstd frame carries its own checksum (xxhash, which every zstd decoder checks) in place of the
+chunk record's CRC-32 of the uncompressed data, which costs ~10x more; the CRC field is then
+0, which the specification defines as "not computed". The data section's CRC is written."""
 
 from __future__ import annotations
 
@@ -13,7 +20,7 @@ import numpy as np
 
 from orientbridge.extras import require
 
-__all__ = ["MAGIC", "McapFile", "messages_blob"]
+__all__ = ["MAGIC", "MESSAGE_HEAD_BYTES", "McapFile", "messages_blob"]
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -24,6 +31,9 @@ _MESSAGE_HEAD = np.dtype(
      ("pub", "<u8")]
 )  # fmt: skip
 _HEAD_BYTES = np.dtype((np.void, _MESSAGE_HEAD.itemsize))
+MESSAGE_HEAD_BYTES = _MESSAGE_HEAD.itemsize  #: a Message record's bytes before its data
+#: zstd level of the chunks (see the module docstring)
+ZSTD_LEVEL = -3
 
 
 def _string(text: str) -> bytes:
@@ -40,10 +50,14 @@ def _record(op: int, body: bytes) -> bytes:
     return struct.pack("<BQ", op, len(body)) + body
 
 
-def messages_blob(channels, sequences, times, datas: list[bytes]) -> tuple[bytes, np.ndarray]:
-    """The Message records of one chunk in order, and where each starts in the blob."""
+def messages_blob(
+    channels, sequences, times, datas: list[bytes], lengths: np.ndarray | None = None
+) -> tuple[bytes, np.ndarray]:
+    """The Message records of one chunk in order, and where each starts in the blob
+    (``lengths``: of ``datas``, when known)."""
     n = len(datas)
-    lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+    if lengths is None:
+        lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
     head = np.empty(n, dtype=_MESSAGE_HEAD)
     head["op"] = OP_MESSAGE
     head["len"] = lengths + 22
@@ -63,7 +77,7 @@ class McapFile:
 
     def __init__(self, stream: BinaryIO, library: str):
         zstd = require("zstandard", "mcap", "MCAP export")
-        self._zstd = zstd.ZstdCompressor(level=1)  # 2-3x the speed of the default level
+        self._zstd = zstd.ZstdCompressor(level=ZSTD_LEVEL, write_checksum=True)
         self.stream = stream
         self.pos = 0
         self.crc = 0  # of the data section
@@ -97,29 +111,32 @@ class McapFile:
         self.counts[cid] = 0
         self._emit(record)
 
-    def chunk(self, channels: np.ndarray, times: np.ndarray, datas: list[bytes]) -> None:
-        """One chunk of messages (in this order); sequences count per channel."""
+    def chunk(
+        self, channels: np.ndarray, times: np.ndarray, datas: list[bytes], lengths=None
+    ) -> None:
+        """One chunk of messages (in this order; ``lengths`` of ``datas`` when known);
+        sequences count per channel."""
         if not datas:
             return
         sequences = np.empty(len(datas), dtype=np.int64)
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            count = int(np.count_nonzero(mine))
-            sequences[mine] = np.arange(self.counts[cid], self.counts[cid] + count)
-            self.counts[cid] += count
-        blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas)
+        mine = {}  # channel id -> its messages' indexes in the chunk
+        for cid in np.flatnonzero(np.bincount(channels)).tolist():
+            mine[cid] = at = np.flatnonzero(channels == cid)
+            sequences[at] = np.arange(self.counts[cid], self.counts[cid] + len(at))
+            self.counts[cid] += len(at)
+        blob, starts = messages_blob(channels, sequences & 0xFFFFFFFF, times, datas, lengths)
         lo, hi = int(times.min()), int(times.max())
         packed = self._zstd.compress(blob)
-        body = struct.pack("<QQQI", lo, hi, len(blob), zlib.crc32(blob)) + _string("zstd")
+        # CRC 0: not computed (the zstd frame's checksum covers the data)
+        body = struct.pack("<QQQI", lo, hi, len(blob), 0) + _string("zstd")
         record = _record(OP_CHUNK, body + struct.pack("<Q", len(packed)) + packed)
         chunk_start = self.pos
         self._emit(record)
         index_start = self.pos
         offsets = {}
-        for cid in np.unique(channels).tolist():
-            mine = channels == cid
-            entries = np.empty(int(np.count_nonzero(mine)), dtype=[("t", "<u8"), ("o", "<u8")])
-            entries["t"], entries["o"] = times[mine], starts[mine]
+        for cid, at in mine.items():
+            entries = np.empty(len(at), dtype=[("t", "<u8"), ("o", "<u8")])
+            entries["t"], entries["o"] = times[at], starts[at]
             raw = entries.tobytes()
             offsets[cid] = self.pos
             self._emit(_record(OP_MESSAGE_INDEX, struct.pack("<HI", cid, len(raw)) + raw))
