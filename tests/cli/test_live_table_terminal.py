@@ -18,8 +18,11 @@ from tests.cli.harness import ENV, PY, ROOT
 
 pyte = pytest.importorskip("pyte", reason="pyte (a VT emulator) is in the test extra")
 
-#: over the zenith (pitch through 90 deg: gimbal lock for ZYX) in about a second
-ZENITH = "imusim://xsens?motion=zenith-pass&period=4&amplitude=150&rate=100"
+#: over the zenith and back (pitch through 90 deg, gimbal lock for ZYX, at 1.7 s and 2.3 s): it
+#: rises to 93 deg only, so it stays within the table's 5 deg lock band from 1.6 s to 2.4 s. (A
+#: pass to 150 deg was in the band for 0.17 s in all: a process the machine's load let redraw
+#: the table only a few times a second missed the marker.)
+ZENITH = "imusim://xsens?motion=zenith-pass&period=4&amplitude=93&rate=100"
 
 
 def _terminal(columns: int, rows: int):
