@@ -2,10 +2,11 @@
 
 The columns, their names and units are `orientbridge.output.csv_columns` (the CSV header);
 numbers are float64, ``seq`` and ``status`` int64, the texts (``device_euler_seq``,
-``protocol``) dictionary-encoded strings; an absent value is null. One row group per chunk of
-the log, written as it comes. The file's key-value metadata holds the protocol, the log's
-start (``start_wall``, ``start_wall_ns``), whether it is timed, its baud rate, the source file
-and the orientbridge version. Needs the ``parquet`` extra (pyarrow).
+``protocol``) dictionary-encoded strings; an absent value is null. A row group gathers whole
+chunks of the log up to `GROUP_ROWS` rows, then is written. The file's key-value metadata
+holds the protocol, the log's start (``start_wall``, ``start_wall_ns``), whether it is timed,
+its baud rate, the source file and the orientbridge version. Needs the ``parquet`` extra
+(pyarrow).
 """
 
 from __future__ import annotations
@@ -21,10 +22,14 @@ from orientbridge.rotation import gimbal_margin, quat_to_euler
 
 _VECTORS = ("accel", "gyro", "mag")
 _TEXTS = ("device_euler_seq", "protocol")  #: the dictionary-encoded string columns
+#: rows of a row group (whole chunks are gathered until it is reached: ~2.7 min at 400 Hz,
+#: ~14 MB of columns held). A row group per 1 MB chunk of the log made the peak memory grow
+#: with the log (+8 to +10 % from a 1 h to a 3 h xsens log; +2 to +3 % gathered)
+GROUP_ROWS = 65536
 
 
 class ParquetWriter(ChunkWriter):
-    """A Parquet file, one row group per chunk (see the module docstring)."""
+    """A Parquet file, row groups of whole chunks (see the module docstring)."""
 
     extra, extra_module = "parquet", "pyarrow.parquet"
 
@@ -37,6 +42,8 @@ class ParquetWriter(ChunkWriter):
         self._out = out
         self._pq = pq
         self._writer = None
+        self._pending: list = []  # tables of the row group being gathered
+        self._pending_rows = 0
 
     def _schema(self):
         pa = self.pa
@@ -63,10 +70,20 @@ class ParquetWriter(ChunkWriter):
         n = len(chunk)
         if not n:
             return
+        self._pending.append(self._table(chunk))
+        self._pending_rows += n
+        self.rows += n
+        if self._pending_rows >= GROUP_ROWS:
+            self._flush()
+
+    def _flush(self) -> None:
+        """The gathered chunks as one row group (their text columns' dictionaries unified)."""
         if self._writer is None:
             self._writer = self._open()
-        self._writer.write_table(self._table(chunk))
-        self.rows += n
+        if self._pending:
+            table = self.pa.concat_tables(self._pending).unify_dictionaries()
+            self._writer.write_table(table, row_group_size=max(self._pending_rows, 1))
+        self._pending, self._pending_rows = [], 0
 
     def _open(self):
         # dictionary pages for the texts only: tried on every float column (pyarrow's
@@ -167,7 +184,6 @@ class ParquetWriter(ChunkWriter):
         return self._array(self.pa.string(), np.ones(len(data), dtype=bool), offsets, joined)
 
     def close(self) -> dict[str, int]:
-        if self._writer is None:  # no samples: an empty file with the columns
-            self._writer = self._open()
+        self._flush()  # the last row group; or, with no samples, an empty file with the columns
         self._writer.close()
         return super().close()

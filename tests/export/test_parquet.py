@@ -17,14 +17,15 @@ pq = pytest.importorskip("pyarrow.parquet", reason="the parquet extra (pyarrow) 
 def exported(tmp_path_factory):
     """One log (a factory-fresh witmotion: sensors carried from earlier packets, the first
     sample before any magnetometer packet, no time packets) as CSV and Parquet, read in small
-    chunks: several row groups."""
-    from orientbridge.export import chunks
+    chunks gathered into small row groups: several row groups of whole chunks."""
+    from orientbridge.export import chunks, parquet_file
 
     folder = tmp_path_factory.mktemp("parquet")
     log = folder / "w.oblog"
     write_synth_log(log, "witmotion", 4.0, 200.0, seed=3, garbage=0.02, max_split=30)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(chunks, "CHUNK_BYTES", 4096)
+        mp.setattr(parquet_file, "GROUP_ROWS", 100)
         for suffix in (".csv", ".parquet"):
             export_log(log, folder / f"w{suffix}", "witmotion", euler_seq="XYZ")
     return folder / "w.csv", folder / "w.parquet"
@@ -51,7 +52,9 @@ def test_types_row_groups_and_metadata(exported):
     schema = f.schema_arrow
     assert str(schema.field("seq").type) == "int64" and str(schema.field("qw").type) == "double"
     assert str(schema.field("protocol").type).startswith("dictionary<values=string")
-    assert f.num_row_groups > 3  # one per chunk
+    sizes = [f.metadata.row_group(k).num_rows for k in range(f.num_row_groups)]
+    assert len(sizes) > 3 and sum(sizes) == f.metadata.num_rows
+    assert all(n >= 100 for n in sizes[:-1])  # whole chunks up to GROUP_ROWS rows, then written
     meta = {k.decode(): v.decode() for k, v in schema.metadata.items()}
     assert meta["protocol"] == "witmotion" and meta["start_wall"].startswith("2026-01-01")
     assert meta["orientbridge_version"] and meta["timed"] == "true"
