@@ -15,9 +15,8 @@ import gzip
 import io
 import os
 import zlib
-from collections.abc import Iterator
 
-from orientbridge.logs.base import RX, LogDamage, LogReader, Record
+from orientbridge.logs.base import LogDamage
 from orientbridge.logs.oblog import MAGIC, OblogReader
 from orientbridge.logs.raw import CHUNK, RawReader
 
@@ -178,13 +177,6 @@ class GzipRawReader(RawReader):
     def _measure(self) -> int:
         return self._size
 
-    #: records as the decompression hands them over (its reads may come short)
-    blocks = LogReader.blocks
-
-    def __iter__(self) -> Iterator[Record]:
-        self.offset = self.start
-        with GunzipStream(self.path) as f:
-            f.seek(self.start)
-            while block := f.read(self.chunk):
-                self.offset += len(block)
-                yield Record(None, RX, block)
+    def _open(self):
+        # a GunzipStream's read(n) returns n bytes until the end: the same records as a file
+        return GunzipStream(self.path)

@@ -30,9 +30,13 @@ class RawReader(LogReader):
         self.start = max(0, min(int(offset), self.size))
         return self.start
 
+    def _open(self):
+        """The capture's bytes as a file object (a compressed capture's: decompressed)."""
+        return open(self.path, "rb")
+
     def __iter__(self) -> Iterator[Record]:
         self.offset = self.start
-        with open(self.path, "rb") as f:
+        with self._open() as f:
             f.seek(self.start)
             while block := f.read(self.chunk):
                 self.offset += len(block)
@@ -43,7 +47,7 @@ class RawReader(LogReader):
         ``size`` records, each read from the file at once."""
         self.offset = self.start
         step = self.chunk
-        with open(self.path, "rb") as f:
+        with self._open() as f:
             f.seek(self.start)
             while data := f.read(step * max(size, 1)):
                 self.offset += len(data)
