@@ -99,12 +99,6 @@ class Chunk:
             return self.batch
         return samples_to_batch(protocol, self.samples or [])
 
-    def rows(self, a: int, b: int) -> Chunk:
-        """The chunk with only samples ``a`` to ``b - 1`` (the records and errors all kept)."""
-        keep = np.zeros(len(self), dtype=bool)
-        keep[a:b] = True
-        return self.take(keep)
-
     def take(self, keep: np.ndarray) -> Chunk:
         """The chunk with only the samples where ``keep`` (a boolean mask) is true."""
         batch = self.batch.take(keep) if self.batch is not None else None
