@@ -47,7 +47,7 @@ def split_options(protocol, given: list[str], drivers: bool = True):
     if not given:
         return parser_options, driver_options
     resolved = resolve(protocol)
-    protocol, cls = resolved.name, resolved.parser_class
+    protocol = resolved.name
     known = {o.name: o for o in resolved.options}
     for entry in given:
         key, sep, value = entry.partition("=")
@@ -74,9 +74,10 @@ def split_options(protocol, given: list[str], drivers: bool = True):
         if option.owner in ("driver", BOTH) and drivers:
             driver_options[key] = converted
     try:
-        parser = cls(**parser_options)  # the parser's own checks (transport must be uart/spi/i2c)
+        # the parser's own checks (transport must be uart/spi/i2c)
+        parser = resolved.parser(**parser_options)
         if driver_options:  # the driver's own checks (rate_hz, fields ...), before a port opens
-            cls.driver_class(None, parser, **driver_options)
+            resolved.driver_class(None, parser, **driver_options)
     except (TypeError, ValueError) as exc:
         raise CliError(f"bad --option for {protocol}: {exc}") from None
     return parser_options, driver_options
