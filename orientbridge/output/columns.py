@@ -14,7 +14,6 @@ empty cells (CSV), absent values are left out (JSONL) or empty (CSV).
 from __future__ import annotations
 
 import json
-import re
 
 import numpy as np
 
@@ -24,9 +23,6 @@ try:  # the fast path; the standard library gives the same bytes, slower
     import orjson
 except ImportError:  # pragma: no cover - exercised by the fallback test's monkeypatch
     orjson = None
-
-_STD = json.JSONEncoder(separators=(",", ":"), allow_nan=True).encode
-_NAN = re.compile(rb"-?Infinity|NaN")
 
 
 def use_orjson() -> bool:
@@ -45,9 +41,7 @@ def dump(values: np.ndarray) -> bytes:
     return _std(arr)
 
 
-def _std(arr: np.ndarray) -> bytes:
-    text = _STD(arr.tolist()).encode()
-    return _NAN.sub(b"null", text) if arr.dtype.kind == "f" else text
+_std = rowtext.std_dumps  # the standard library's text of numbers, not-finite ones as null
 
 
 def rows(values: np.ndarray, null: bytes = b"null") -> list[bytes]:
@@ -176,7 +170,7 @@ def jsonl_text(batch, t: np.ndarray | None) -> bytes:
     return _sliced(_jsonl_text, batch, t)
 
 
-def _jsonl_text(batch, t: np.ndarray | None) -> bytes:
+def _jsonl_text(batch, t: np.ndarray | None) -> list:
     n = len(batch)
     if n == 0:
         return []
@@ -258,7 +252,7 @@ def csv_text(batch, t: np.ndarray | None, euler_deg: np.ndarray, margin_deg: np.
     return _sliced(_csv_text, batch, t, euler_deg, margin_deg)
 
 
-def _csv_text(batch, t, euler_deg, margin_deg) -> bytes:
+def _csv_text(batch, t, euler_deg, margin_deg) -> list:
     n = len(batch)
     if n == 0:
         return []
