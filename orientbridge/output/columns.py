@@ -25,22 +25,7 @@ except ImportError:  # pragma: no cover - exercised by the fallback test's monke
     orjson = None
 
 
-def use_orjson() -> bool:
-    """True when columns are written by orjson (installed and not switched off)."""
-    return orjson is not None
-
-
 _fix = rowtext.as_repr  # orjson's text of numbers as repr writes them
-
-
-def dump(values: np.ndarray) -> bytes:
-    """JSON text of a numeric array (1-D or 2-D), floats as ``repr``, NaN/inf as null."""
-    arr = np.ascontiguousarray(values)
-    if orjson is not None:
-        return _fix(orjson.dumps(arr, option=orjson.OPT_SERIALIZE_NUMPY))
-    return _std(arr)
-
-
 _std = rowtext.std_dumps  # the standard library's text of numbers, not-finite ones as null
 
 
@@ -53,7 +38,7 @@ def rows(values: np.ndarray, null: bytes = b"null") -> list[bytes]:
     if orjson is None:
         text = _std(arr)
     else:  # orjson writes numbers under 1e-4 otherwise than repr: those rows are redone
-        text = orjson.dumps(arr, option=orjson.OPT_SERIALIZE_NUMPY)
+        text = rowtext.orjson_dumps(arr)
     if null != b"null" and arr.dtype.kind == "f" and b"null" in text:
         text = text.replace(b"null", null)
     if arr.ndim == 2:  # "[[a,b],[c,d]]": split, then the brackets off the ends
