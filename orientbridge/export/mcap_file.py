@@ -446,6 +446,15 @@ class McapWriter(ChunkWriter):
         return Events(ns[order], channels[order], messages[order].tolist())
 
     def close(self) -> dict[str, int]:
+        try:
+            self._finish()
+        finally:  # the file is closed even when the last writes fail (a full disk)
+            self._stream.close()
+        counts = self.file.counts
+        return {topic: counts[k] for k, topic in enumerate(TOPICS)}
+
+    def _finish(self) -> None:
+        """The held messages, the damage messages, the metadata and the summary."""
         log = self.log
         end = log.absolute_ns(log.duration_ns)
         damage = []
@@ -476,6 +485,3 @@ class McapWriter(ChunkWriter):
             },
         )
         self.file.finish()
-        self._stream.close()
-        counts = self.file.counts
-        return {topic: counts[k] for k, topic in enumerate(TOPICS)}

@@ -184,6 +184,9 @@ class ParquetWriter(ChunkWriter):
         return self._array(self.pa.string(), np.ones(len(data), dtype=bool), offsets, joined)
 
     def close(self) -> dict[str, int]:
-        self._flush()  # the last row group; or, with no samples, an empty file with the columns
-        self._writer.close()
+        try:  # the last row group; or, with no samples, an empty file with the columns
+            self._flush()
+        finally:  # the file is closed even when that write fails (a full disk)
+            if self._writer is not None:
+                self._writer.close()
         return super().close()

@@ -201,3 +201,35 @@ def test_progress_bar_only_on_a_terminal_and_only_for_long_jobs(monkeypatch):
     quiet(50, 100)
     quiet.close()
     assert pipe.text == ""
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".mcap"])
+def test_a_failed_last_write_still_closes_the_file(xsens_log, tmp_path, suffix, monkeypatch):
+    """A full disk at the end (the last row group, the MCAP summary) raises as it is, and the
+    output file is closed all the same."""
+    import errno
+
+    from orientbridge.export.chunks import LogChunks
+    from orientbridge.export.writer import WRITERS, WriteOptions, writer_class
+
+    def full(*_args, **_kw):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    if suffix == ".parquet":
+        pq = pytest.importorskip("pyarrow.parquet")
+        monkeypatch.setattr(pq.ParquetWriter, "write_table", full)
+    else:
+        pytest.importorskip("zstandard")
+        from orientbridge.export.mcap_records import McapFile
+
+        monkeypatch.setattr(McapFile, "finish", full)
+    log = LogChunks(xsens_log, "xsens", keep_records=suffix == ".mcap")
+    writer = writer_class(WRITERS[suffix][0])(str(tmp_path / f"x{suffix}"), log, WriteOptions())
+    for chunk in log:  # a short log: its rows are all in the last row group
+        writer.write(chunk)
+    with pytest.raises(OSError, match="No space left"):
+        writer.close()
+    if suffix == ".parquet":
+        assert writer._writer is not None and not writer._writer.is_open
+    else:
+        assert writer._stream.closed
