@@ -227,15 +227,26 @@ def _raw_messages(ns: np.ndarray, kinds: np.ndarray, lengths: np.ndarray, datas)
     for a in range(0, len(ns), TEXT_ROWS):
         at, b = ns[a : a + TEXT_ROWS], a + TEXT_ROWS
         cols = [
-            rows(at // 1_000_000_000), rows(at % 1_000_000_000),
-            _DIRECTION_TEXT[kinds[a:b]].tolist(), rows(lengths[a:b]),
+            *_stamp_columns(at), _DIRECTION_TEXT[kinds[a:b]].tolist(), rows(lengths[a:b]),
             list(map(_BASE64, datas[a:b])),
         ]  # fmt: skip
-        parts: list = [_RAW_TEXTS[0]]
-        for col, text in zip(cols, _RAW_TEXTS[1:], strict=True):
-            parts += [col, text]
-        out += b"".join(weave(len(at), parts)).split(b"\n")[:-1]
+        out += _woven(len(at), _RAW_TEXTS, cols)
     return out
+
+
+def _stamp_columns(ns: np.ndarray) -> list[list[bytes]]:
+    """The sec and nsec texts of log times ``ns`` (ns since the Unix epoch)."""
+    return [rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)]
+
+
+def _woven(n: int, texts: tuple[bytes, ...], cols: list[list[bytes]]) -> list[bytes]:
+    """The ``n`` messages woven from the constant ``texts`` around the columns' pieces. The
+    last text of each message ends in a newline, which JSON text holds nowhere else: the
+    lines are the messages."""
+    parts: list = [texts[0]]
+    for col, text in zip(cols, texts[1:], strict=True):
+        parts += [col, text]
+    return b"".join(weave(n, parts)).split(b"\n")[:-1]
 
 
 @dataclass
@@ -318,18 +329,19 @@ class McapWriter(ChunkWriter):
             q = enu_flu_quats(batch.q, batch.frame, batch.body)
         else:
             q = np.array([enu_flu_quat(s) for s in chunk.samples or []], dtype=np.float64)
+        t = chunk.seconds()  # the /imu messages' JSON Lines t (None when untimed)
         for a in range(0, max(n, 1), SAMPLES_AT_ONCE):
             b = min(a + SAMPLES_AT_ONCE, n)
             now, events = events, Events.none()
             if b < n:  # an event after this part's last sample goes with a later part
                 now, events = now.split(int(np.searchsorted(now.ns, ns[b - 1], side="right")))
-            self._flush(ns[a:b], self._sample_messages(chunk, batch, q, ns, a, b), now, False)
+            self._flush(ns[a:b], self._sample_messages(chunk, batch, q, ns, t, a, b), now, False)
         self.rows += n
 
-    def _sample_messages(self, chunk: Chunk, batch, q, ns, a: int, b: int) -> list[bytes]:
+    def _sample_messages(self, chunk: Chunk, batch, q, ns, t, a: int, b: int) -> list[bytes]:
         """The [tf, pose, imu] messages of samples ``a`` to ``b - 1`` of ``chunk`` (its batch
-        or None, orientations in ENU/FLU and log times), made `TEXT_ROWS` at a time."""
-        t = chunk.seconds()
+        or None, orientations in ENU/FLU, log times and `Chunk.seconds`), made `TEXT_ROWS` at
+        a time."""
         out: list[bytes] = [b""] * (3 * (b - a))
         for c in range(a, b, TEXT_ROWS):
             part = slice(c, min(b, c + TEXT_ROWS))
@@ -353,12 +365,8 @@ class McapWriter(ChunkWriter):
         orientations ``q`` (ENU/FLU, w first), alternating: both messages of a sample are
         woven at once from the same pieces. Each ends in a newline, which JSON text holds
         nowhere else: the lines are the messages."""
-        cols = [rows(ns // 1_000_000_000), rows(ns % 1_000_000_000)]
-        cols += [rows(q[:, k]) for k in (1, 2, 3, 0)]
-        parts: list = [self._pair[0]]
-        for col, text in zip(cols + cols, self._pair[1:], strict=True):
-            parts += [col, text]
-        return b"".join(weave(len(ns), parts)).split(b"\n")[:-1]
+        cols = _stamp_columns(ns) + [rows(q[:, k]) for k in (1, 2, 3, 0)]
+        return _woven(len(ns), self._pair, cols + cols)
 
     def _flush(self, ns: np.ndarray, messages: list[bytes], events: Events, final: bool) -> None:
         """Write what is settled of the held and the new messages; hold the rest.
