@@ -176,9 +176,9 @@ def plot_log(
             ax_dt.plot(x, _zigzag(env, 7), "-", lw=0.8, color="#1f77b4", label="interval")
             top = float(np.nanmax(env.hi[:, 7]))
             median = float(np.nanmedian((env.lo[:, 7] + env.hi[:, 7]) / 2))
-        for d in drops[:MAX_SHADED]:  # gaps shaded on every panel (markers show the rest)
-            for ax in (ax_q, ax_e, ax_dt):
-                ax.axvspan(d.start, d.end, color=DROPOUT_COLOR, zorder=0, lw=0)
+        shaded = [(d.start, d.end) for d in drops[:MAX_SHADED]]  # markers show the rest
+        for ax in (ax_q, ax_e, ax_dt):  # gaps shaded on every panel
+            _vspans(ax, shaded, color=DROPOUT_COLOR, zorder=0, lw=0)
         if drops:
             more = summary.dropout_count - len(drops)
             counted = f"{summary.dropout_count}" + (f", {len(drops)} longest shown" if more else "")
