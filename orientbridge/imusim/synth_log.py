@@ -64,8 +64,8 @@ def write_synth_log(
     ``notes``: that many notes spread over the log; ``corrupt_record``: flip one payload byte
     of that record (its CRC then fails: a damaged stretch). Any other suffix: a raw capture.
     """
-    from orientbridge.logs.base import NOTE, RX, TX
-    from orientbridge.logs.oblog import encode_header, encode_record, new_header
+    from orientbridge.logs.base import RX, TX
+    from orientbridge.logs.oblog import encode_record
 
     if protocol == "bno055":
         if Path(path).suffix.lower() != ".oblog" or max_split or tx_every:
@@ -85,11 +85,7 @@ def write_synth_log(
     note_times = [total_ns * (k + 1) // (notes + 1) for k in range(notes)]
     with open(path, "wb", buffering=1 << 20) as f:
         if not raw:
-            header = new_header(protocol=protocol, baud=921600, port=f"imusim://{protocol}")
-            header.start_wall = "2026-01-01T00:00:00.000000Z"
-            header.start_wall_ns = 1767225600 * 10**9
-            header.orientbridge_version = "synth"
-            f.write(encode_header(header))
+            f.write(_synth_header(protocol, 921600))
         written, index = 0, 0
         while written < n:
             count = min(block, n - written)
@@ -109,18 +105,41 @@ def write_synth_log(
             owner = np.searchsorted(ends[:count], cuts[1:] - 1, side="right")
             times = t_ns.astype(np.int64)[np.minimum(owner, count - 1)].tolist()
             for a, b, t in zip(cuts[:-1].tolist(), cuts[1:].tolist(), times, strict=True):
-                while note_times and note_times[0] <= t:
-                    text = f"note {notes - len(note_times)}".encode()
-                    f.write(encode_record(NOTE, text, note_times.pop(0)))
+                _write_notes(f, note_times, t, notes)
                 blob = encode_record(RX, data[a:b], t)
-                if index == corrupt_record:
-                    blob = blob[:16] + bytes([blob[16] ^ 0xFF]) + blob[17:]
-                f.write(blob)
+                f.write(_corrupted(blob) if index == corrupt_record else blob)
                 index += 1
                 if tx_every and index % tx_every == 0:
                     f.write(encode_record(TX, b"\x10\x20", t))
             written += count
     return n
+
+
+def _synth_header(protocol: str, baud: int) -> bytes:
+    """The .oblog header of a synthetic log: a fixed start (2026-01-01 UTC), version "synth"."""
+    from orientbridge.logs.oblog import encode_header, new_header
+
+    header = new_header(protocol=protocol, baud=baud, port=f"imusim://{protocol}")
+    header.start_wall = "2026-01-01T00:00:00.000000Z"
+    header.start_wall_ns = 1767225600 * 10**9
+    header.orientbridge_version = "synth"
+    return encode_header(header)
+
+
+def _write_notes(f, note_times: list[int], t_ns: int, notes: int) -> None:
+    """Write the notes due at or before ``t_ns`` (taken from ``note_times``, numbered 0 to
+    ``notes - 1`` in order)."""
+    from orientbridge.logs.base import NOTE
+    from orientbridge.logs.oblog import encode_record
+
+    while note_times and note_times[0] <= t_ns:
+        text = f"note {notes - len(note_times)}".encode()
+        f.write(encode_record(NOTE, text, note_times.pop(0)))
+
+
+def _corrupted(blob: bytes) -> bytes:
+    """An encoded record with its first payload byte flipped (its CRC no longer holds)."""
+    return blob[:16] + bytes([blob[16] ^ 0xFF]) + blob[17:]
 
 
 # --------------------------------------------------------------------------- a polled BNO055
@@ -140,7 +159,6 @@ def bno055_conversation(
     (t_ns, direction, bytes, samples decoded from them); each poll is its request and its
     answer (``garbage``: the probability that 1 to 8 random bytes precede an answer on the
     line). ``polls`` polls at ``rate`` Hz (at most `BNO055_FUSION_HZ`), along ``motion``."""
-    from orientbridge.imusim.device import SimulatedImu
     from orientbridge.logs.base import RX, TX
     from orientbridge.protocols.bno055.driver import Bno055Driver
     from orientbridge.protocols.bno055.parser import Bno055Parser
@@ -209,8 +227,7 @@ class _Truth:
 
 def _write_polled(path, seconds, rate, motion, seed, garbage, notes, corrupt_record, block):
     """`write_synth_log` for a BNO055: its set-up, then polls (a block of them repeated)."""
-    from orientbridge.logs.base import NOTE
-    from orientbridge.logs.oblog import encode_header, encode_record, new_header
+    from orientbridge.logs.oblog import encode_record
     from orientbridge.protocols.bno055.parser import Bno055Parser
 
     rate = min(rate, BNO055_FUSION_HZ)
@@ -218,27 +235,21 @@ def _write_polled(path, seconds, rate, motion, seed, garbage, notes, corrupt_rec
     count = max(1, min(block, BNO055_BLOCK, n))
     setup, polls = bno055_conversation(count + 1, rate, motion, seed, garbage)
     period = polls[2 * count][0] - polls[0][0]  # a block of polls, from request to request
-    header = new_header(protocol="bno055", baud=_UART_BAUD, port="imusim://bno055")
-    header.start_wall = "2026-01-01T00:00:00.000000Z"
-    header.start_wall_ns = 1767225600 * 10**9
-    header.orientbridge_version = "synth"
     # a corrupt record is skipped by the replay: a parser then counts what it decodes
     parser = Bno055Parser() if corrupt_record is not None else None
     samples, index = 0, 0
     total_ns = polls[0][0] + round(n / rate * 1e9)
     note_times = [total_ns * (k + 1) // (notes + 1) for k in range(notes)]
     with open(path, "wb", buffering=1 << 20) as f:
-        f.write(encode_header(header))
+        f.write(_synth_header("bno055", _UART_BAUD))
         for shift, (t, direction, data, decoded) in _repeated(setup, polls[: 2 * count], period):
             t += shift
             if direction == "rx" and samples >= n:
                 break
-            while note_times and note_times[0] <= t:
-                text = f"note {notes - len(note_times)}".encode()
-                f.write(encode_record(NOTE, text, note_times.pop(0)))
+            _write_notes(f, note_times, t, notes)
             blob = encode_record(direction, data, t)
             if index == corrupt_record:
-                blob = blob[:16] + bytes([blob[16] ^ 0xFF]) + blob[17:]
+                blob = _corrupted(blob)
             elif parser is None:
                 samples += decoded
             elif direction == "tx":
